@@ -13,6 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.scenario import ScenarioError, list_scenarios, load_scenario, scenario_text
 
 
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"adcs-opt: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:  # parameter validation of the models (frozen dataclasses)
+    except AdcsOptError as exc:  # parameter validation of the models (frozen dataclasses)
         print(f"adcs-opt: invalid input: {exc}", file=sys.stderr)
         return 2
 

@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 
-class EstimatorConfigError(ValueError):
+class EstimatorConfigError(AdcsOptError):
     """Invalid estimator parameter or measurement description (names the field, value and what is allowed)."""
 
 

@@ -19,12 +19,13 @@ from __future__ import annotations
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 _JACOBI_SWEEPS = 10
 _PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 
 
-class AttitudeDeterminationError(ValueError):
+class AttitudeDeterminationError(AdcsOptError):
     """Invalid input to a static attitude determination routine (shapes, weights)."""
 
 

@@ -27,6 +27,7 @@ from sgp4.io import compute_checksum
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import J2_EARTH, MU_EARTH_M3_S2, R_EARTH_M
+from adcs_opt.errors import AdcsOptError
 
 #: Halley iterations of :func:`solve_kepler`: 4 already leave a residual below 2 ulp of |E| + |M| for
 #: 0 <= e <= 1 - 1e-12 from the starting guesses used (tests/models/test_orbit.py); 6 for margin.
@@ -35,11 +36,11 @@ ORBIT_MODELS = ("j2", "two_body")
 _R_MIN_M = 1.0  # guard of 1/|r| in the gravity models [m]; never active for a real orbit
 
 
-class OrbitError(ValueError):
+class OrbitError(AdcsOptError):
     """Invalid orbit parameter or state (message names the field, the value and what is allowed)."""
 
 
-class TLEError(ValueError):
+class TLEError(AdcsOptError):
     """A two-line element set is malformed (message names the line, the column and the problem)."""
 
 

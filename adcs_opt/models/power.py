@@ -15,11 +15,12 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import AU_M
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
 from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 
 
-class SolarArrayError(ValueError):
+class SolarArrayError(AdcsOptError):
     """Invalid solar-array parameter."""
 
 

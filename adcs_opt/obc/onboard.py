@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.environment import decimal_year, igrf_ecef, sun_position_eci
 from adcs_opt.models.frames import ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
 from adcs_opt.models.orbit import two_body_j2_acceleration
@@ -40,7 +41,7 @@ _NEVER_RESET_S = 1e15
 _INTERVAL_CAP_S = 1e14
 
 
-class OnboardConfigError(ValueError):
+class OnboardConfigError(AdcsOptError):
     """Invalid on-board computer parameter (names the field, the value and what is allowed)."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from adcs_opt.errors import AdcsOptError
 
-class ScenarioError(ValueError):
+
+class ScenarioError(AdcsOptError):
     """A scenario value is missing, unknown, of the wrong type or not physical.
 
     Attributes ``key`` (dotted path, e.g. ``orbit.eccentricity``), ``value`` and ``allowed``.

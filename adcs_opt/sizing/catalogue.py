@@ -13,12 +13,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.actuators.motor import DCMotorParams, motor_from_datasheet
 
 CATALOGUE_PATH = Path(__file__).resolve().parents[1] / "data" / "components.csv"
 
 
-class CatalogueError(ValueError):
+class CatalogueError(AdcsOptError):
     """A part is unknown or lacks a value needed by a model."""
 
 

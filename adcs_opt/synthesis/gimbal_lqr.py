@@ -20,11 +20,12 @@ import casadi as ca
 import control
 import numpy as np
 
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.actuators.cmg_component import GimbalLoopGains
 from adcs_opt.models.actuators.motor import DCMotorParams, shaft_dynamics
 
 
-class GimbalLQRError(ValueError):
+class GimbalLQRError(AdcsOptError):
     """Invalid gimbal-loop design inputs."""
 
 

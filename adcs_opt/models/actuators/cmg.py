@@ -25,9 +25,10 @@ import casadi as ca
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 
-class CMGGeometryError(ValueError):
+class CMGGeometryError(AdcsOptError):
     """An invalid CMG cluster description."""
 
 

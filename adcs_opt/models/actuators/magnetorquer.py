@@ -20,11 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.actuators._ops import vsum
 from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 
 
-class MagnetorquerParameterError(ValueError):
+class MagnetorquerParameterError(AdcsOptError):
     """An invalid magnetorquer parameter."""
 
 

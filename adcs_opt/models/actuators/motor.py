@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 
-class MotorParameterError(ValueError):
+class MotorParameterError(AdcsOptError):
     """An invalid DC motor or driver parameter."""
 
 

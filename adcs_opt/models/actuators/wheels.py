@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.actuators._ops import vsum
 from adcs_opt.models.actuators.motor import (
     CurrentPID,
@@ -38,7 +39,7 @@ from adcs_opt.models.actuators.motor import (
 from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 
 
-class WheelGeometryError(ValueError):
+class WheelGeometryError(AdcsOptError):
     """An invalid wheel cluster geometry."""
 
 

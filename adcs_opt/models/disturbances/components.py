@@ -10,6 +10,7 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import MU_EARTH_M3_S2
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
 from adcs_opt.models.disturbances.facets import (
     FacetedBody,
@@ -24,7 +25,7 @@ from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 _TORQUE = Signal("torque", 3, "N m")
 
 
-class DisturbanceConfigError(ValueError):
+class DisturbanceConfigError(AdcsOptError):
     """Invalid disturbance-component parameter."""
 
 

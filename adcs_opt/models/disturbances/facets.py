@@ -28,9 +28,10 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import AU_M, SOLAR_FLUX_W_M2, SPEED_OF_LIGHT_M_S
+from adcs_opt.errors import AdcsOptError
 
 
-class FacetedBodyError(ValueError):
+class FacetedBodyError(AdcsOptError):
     """Inconsistent faceted-body data."""
 
 

@@ -50,9 +50,10 @@ VALLADO_EXPONENTIAL_TABLE: tuple[tuple[float, float, float], ...] = (
     (900.0, 5.245e-15, 181.05),
     (1000.0, 3.019e-15, 268.00),
 )
+from adcs_opt.errors import AdcsOptError
 
 
-class AtmosphereInputError(ValueError):
+class AtmosphereInputError(AdcsOptError):
     """Invalid solar/geomagnetic index or position for the NRLMSIS option."""
 
 

@@ -17,11 +17,12 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import R_EARTH_M, R_SUN_M
+from adcs_opt.errors import AdcsOptError
 
 ECLIPSE_MODELS = ("conical", "cylindrical")
 
 
-class EclipseModelError(ValueError):
+class EclipseModelError(AdcsOptError):
     """Unknown shadow model name."""
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import pack_env
 from adcs_opt.models.environment.atmosphere import SpaceWeather, atmosphere_density, nrlmsis_density
 from adcs_opt.models.environment.dipole import dipole_ecef
@@ -46,7 +47,7 @@ FIELD_MODELS = ("igrf", "dipole", "none")
 ATMOSPHERE_MODELS = ("exponential", "nrlmsis", "none")
 
 
-class EnvironmentConfigError(ValueError):
+class EnvironmentConfigError(AdcsOptError):
     """An :class:`EnvironmentConfig` field is out of its allowed set or range."""
 
 

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.environment.geodetic import geodetic_to_ecef
 
 #: IGRF reference radius [m].
@@ -45,7 +46,7 @@ IGRF_MAX_DEGREE = 13
 _NT = 1e-9  # coefficient unit [T]
 
 
-class IgrfInputError(ValueError):
+class IgrfInputError(AdcsOptError):
     """An IGRF argument is out of range (date outside the model span, bad degree)."""
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
 from adcs_opt.models.passive.deployment import Deployment, MassProperties, MassSchedule
 from adcs_opt.models.plant import (
@@ -35,7 +36,7 @@ from adcs_opt.models.plant import (
 )
 
 
-class BoomError(ValueError):
+class BoomError(AdcsOptError):
     """Invalid boom geometry or mass."""
 
 

@@ -21,9 +21,10 @@ import casadi as ca
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 
-class DeploymentError(ValueError):
+class DeploymentError(AdcsOptError):
     """Invalid deployment timing."""
 
 

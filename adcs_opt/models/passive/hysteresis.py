@@ -32,11 +32,12 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import MU0
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
 from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 
 
-class HysteresisError(ValueError):
+class HysteresisError(AdcsOptError):
     """Invalid hysteresis material or rod geometry."""
 
 

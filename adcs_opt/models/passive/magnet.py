@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
 from adcs_opt.models.plant import Contribution, PlantComponent, Signal
 
 
-class MagnetError(ValueError):
+class MagnetError(AdcsOptError):
     """Invalid magnet dipole."""
 
 

@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 FAILURE_MODES = ("none", "stop", "freeze", "bias")
 
 
-class SensorParameterError(ValueError):
+class SensorParameterError(AdcsOptError):
     """A sensor parameter is out of range; the message names the field, the value and what is allowed."""
 
 
