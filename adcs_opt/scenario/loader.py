@@ -208,6 +208,10 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
 
 def _check_across_sections(sections: dict[str, Any], spacecraft: SpacecraftConfig) -> None:
     """Checks that need more than one table (raised at load time, not at the start of a run)."""
+    if "montecarlo" in sections:
+        from adcs_opt.scenario.sections.montecarlo import check_montecarlo
+
+        check_montecarlo(sections["montecarlo"], sections, spacecraft.inertia_B)
     act = sections.get("actuators")
     wheels = None
     sensors_cfg = sections.get("sensors")

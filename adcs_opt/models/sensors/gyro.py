@@ -38,6 +38,8 @@ class Gyro(Sensor):
     sigma_v : angle random walk [rad/s^(1/2)].
     sigma_u : rate random walk [rad/s^(3/2)].
     initial_bias_sigma : 1-sigma of the initial bias per axis [rad/s].
+    initial_bias : a given turn-on bias per axis [rad/s] (a Monte Carlo draw); None: drawn from
+        ``N(0, initial_bias_sigma^2)`` with the run's generator.
     scale, misalignment_rad : scale-factor errors [-] and mounting rotation vector [rad].
     range_rad_s : saturation level per axis [rad/s].
     lsb_rad_s : quantisation step [rad/s] (0: none).
@@ -48,6 +50,7 @@ class Gyro(Sensor):
     sigma_v: float = np.deg2rad(0.3) / 60.0
     sigma_u: float = 3e-6
     initial_bias_sigma: float = np.deg2rad(0.1)
+    initial_bias: tuple[float, float, float] | None = None
     scale: tuple[float, float, float] = (0.0, 0.0, 0.0)
     misalignment_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
     range_rad_s: float = np.deg2rad(300.0)
@@ -63,6 +66,8 @@ class Gyro(Sensor):
         check_positive("Gyro.sigma_v", self.sigma_v, allow_zero=True)
         check_positive("Gyro.sigma_u", self.sigma_u, allow_zero=True)
         check_positive("Gyro.initial_bias_sigma", self.initial_bias_sigma, allow_zero=True)
+        if self.initial_bias is not None:
+            check_vector3("Gyro.initial_bias", self.initial_bias)
         check_vector3("Gyro.scale", self.scale)
         check_vector3("Gyro.misalignment_rad", self.misalignment_rad)
         check_positive("Gyro.range_rad_s", self.range_rad_s)
@@ -75,7 +80,8 @@ class Gyro(Sensor):
         return float(np.sqrt(self.sigma_v**2 / dt + self.sigma_u**2 * dt / 12.0))
 
     def own_initial_state(self, rng: np.random.Generator) -> np.ndarray:
-        return self.initial_bias_sigma * rng.standard_normal(3)
+        draw = self.initial_bias_sigma * rng.standard_normal(3)  # drawn either way: the noise stream is unchanged
+        return draw if self.initial_bias is None else np.array(self.initial_bias, dtype=float)
 
     def measure(self, ctx: PlantContext, x_own, noise, t) -> SensorSample:
         dt = self.period_s

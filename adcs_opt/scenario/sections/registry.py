@@ -20,6 +20,7 @@ from adcs_opt.scenario.sections.environment import (
     parse_passive,
 )
 from adcs_opt.scenario.sections.estimation import parse_estimation
+from adcs_opt.scenario.sections.montecarlo import parse_montecarlo
 from adcs_opt.scenario.sections.obc import parse_obc
 from adcs_opt.scenario.sections.power import build_power_components, parse_power
 from adcs_opt.scenario.sections.sensors import parse_sensors
@@ -34,6 +35,7 @@ SECTION_PARSERS: dict[str, Callable[[TableReader], Any]] = {
     "estimation": parse_estimation,
     "obc": parse_obc,
     "power": parse_power,
+    "montecarlo": parse_montecarlo,
 }
 
 
