@@ -41,12 +41,43 @@ def _parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    _montecarlo_parser(sub)
+
     sc = sub.add_parser("scenario", help="list or print the shipped scenarios", description="Shipped scenarios.")
     sc_sub = sc.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
     sc_sub.add_parser("list", help="names of the shipped scenarios")
     show = sc_sub.add_parser("show", help="print a shipped scenario's TOML (redirect it to a file to start your own)")
     show.add_argument("name", help="scenario name, e.g. orcasat")
     return p
+
+
+def _montecarlo_parser(sub) -> None:
+    mc = sub.add_parser(
+        "montecarlo",
+        help="run a Monte Carlo campaign of a scenario's [montecarlo] dispersions",
+        description="Monte Carlo campaign: N dispersed runs of a scenario (serial, or on dask.distributed). "
+        "Writes runs.parquet/ (one row per run, as each finishes), summary.json and distributions.png to --out.",
+    )
+    mc.add_argument("scenario", help="scenario TOML file, or a shipped scenario name such as 'orcasat'")
+    mc.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    mc.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time of each run [s] (default: the scenario's)"
+    )
+    mc.add_argument(
+        "--workers", type=int, default=None, metavar="W", help="worker processes (default: one per core; 1: serial)"
+    )
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing dask cluster")
+    mc.add_argument(
+        "--out", type=Path, default=None, metavar="DIR", help="output folder (default: results/<scenario>_montecarlo)"
+    )
+    mc.add_argument("--resume", action="store_true", help="continue the campaign in --out (no run lost or repeated)")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _montecarlo(args) -> int:
+    from adcs_opt.sim.montecarlo import main_from_args
+
+    return main_from_args(args)
 
 
 def _simulate(args) -> int:
@@ -93,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "montecarlo":
+            return _montecarlo(args)
         if args.scenario_command == "list":
             for name in list_scenarios():
                 print(name)
