@@ -15,6 +15,7 @@ from pathlib import Path
 
 from adcs_opt.errors import AdcsOptError
 from adcs_opt.scenario import ScenarioError, list_scenarios, load_scenario, scenario_text
+from adcs_opt.scenario.loader import check_run_span
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -89,6 +90,8 @@ def _simulate(args) -> int:
     if args.duration is not None and not (args.duration > 0 and args.duration < 1e8):
         raise ScenarioError("--duration", args.duration, "must be a positive number of seconds below 1e8")
     scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        check_run_span(scenario.simulation.epoch_utc, args.duration, key="--duration")
     out = args.out if args.out is not None else Path("results") / scenario.name
     sim = build_simulation(scenario, compile=not args.no_compile)
     raw = run(sim, progress=not args.quiet, duration_s=args.duration)
@@ -110,11 +113,14 @@ def _simulate(args) -> int:
     ):
         if key in summary:
             print(f"  {key} = {summary[key]:.4g}")
-    if result.error:
+    if raw.error:
         print(
             f"adcs-opt: the run stopped early ({result.error}); the results up to that point were written",
             file=sys.stderr,
         )
+        return 1
+    if result.error:
+        print(f"adcs-opt: the run is not valid ({result.error}); its results were written", file=sys.stderr)
         return 1
     return 0
 

@@ -2,13 +2,30 @@
 
 Every problem raises :class:`~adcs_opt.scenario.errors.ScenarioError` naming the key, the value and
 what is allowed; nothing non-finite gets through (the reader rejects NaN and infinities, and the
-physical checks below bound magnitudes so later arithmetic cannot overflow).
+physical checks below bound magnitudes so later arithmetic cannot overflow). Every numeric key has a
+physical range, checked here; the core tables' ranges are written next to each key in the shipped
+``orcasat.toml`` (``adcs-opt scenario show orcasat``), the optional sections' in their modules'
+docstrings (:mod:`adcs_opt.scenario.sections`):
+
+* ``[simulation]``: ``duration_s`` (0, 1e8]; ``step_s`` [1e-6, 60]; ``obc_period_s`` (0, 3600], a whole
+  multiple of ``step_s``; ``log_period_s`` a whole multiple of ``obc_period_s``, at most ``duration_s``;
+  ``seed`` 0 .. 2^63 - 1; ``epoch_utc`` from 1958-01-01 and such that the whole run ends by the end of
+  the IGRF-14 coefficients (2030-01-01T00:00:00Z: the 2025 model plus its secular variation).
+* ``[orbit]``: ``semi_major_axis_km`` (0, 1e6] with perigee above the Earth's surface;
+  ``eccentricity`` [0, 1); ``inclination_deg`` [0, 180]; ``raan_deg``, ``arg_perigee_deg``,
+  ``mean_anomaly_deg`` [-360, 360].
+* ``[spacecraft]``: ``mass_kg`` (0, 1e4]; ``inertia_kg_m2`` elements at most 1e4, symmetric positive
+  definite, principal moments >= 1e-9 obeying the triangle inequality; ``parasitic_dipole_A_m2``
+  components at most 1000 in magnitude.
+* ``[initial_state]``: ``q`` unit norm (1 +- 1e-6); ``omega_BI_B_rad_s`` components at most 100.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import math
+import os
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -37,6 +54,37 @@ QUAT_NORM_TOL = 1e-6
 MIN_STEP_S = 1e-6  #: smallest plant step [s]
 MAX_STEPS_PER_TICK = 100_000  #: plant steps per on-board period (bounds the per-tick environment grid)
 MIN_PRINCIPAL_INERTIA_KG_M2 = 1e-9  #: below any real spacecraft (a 10 g, 1 cm cube has ~2e-7)
+MAX_SCENARIO_BYTES = 10_000_000  #: a scenario file is a few kB; anything this large is not one
+#: Earliest epoch accepted (the space age; the IGRF-14 coefficients start in 1900).
+FIRST_EPOCH_UTC = dt.datetime(1958, 1, 1, tzinfo=dt.UTC)
+
+
+def last_epoch_utc() -> dt.datetime:
+    """End of the IGRF-14 model: its last main-field epoch plus the 5 years of its secular variation.
+
+    Read from the coefficient table (``adcs_opt/data/igrf14coeffs.txt``): 2025 + 5 = 2030-01-01T00:00Z.
+    A run must end by then (the field models and the on-board IGRF are undefined after it).
+    """
+    from adcs_opt.models.environment.igrf import igrf_table
+
+    end_year = int(round(igrf_table().last_epoch)) + 5
+    return dt.datetime(end_year, 1, 1, tzinfo=dt.UTC)
+
+
+def check_run_span(epoch_utc: dt.datetime, duration_s: float, *, key: str) -> None:
+    """Raise :class:`ScenarioError` (naming ``key``) unless the run ``[epoch, epoch + duration_s]`` lies in
+    the span of the field model (1958-01-01 .. :func:`last_epoch_utc`)."""
+    end = last_epoch_utc()
+    finish = epoch_utc + dt.timedelta(seconds=float(duration_s))
+    if epoch_utc < FIRST_EPOCH_UTC or finish > end:
+        shown = epoch_utc.isoformat() if key.endswith("epoch_utc") else duration_s
+        raise ScenarioError(
+            key,
+            shown,
+            f"the run (epoch {epoch_utc.isoformat()} + {duration_s:g} s, ending {finish.isoformat()}) must lie "
+            f"between {FIRST_EPOCH_UTC.date().isoformat()} and {end.isoformat()} (the IGRF-14 coefficients and "
+            "their secular variation end there)",
+        )
 
 
 def _epoch(reader: TableReader, name: str) -> dt.datetime:
@@ -51,15 +99,15 @@ def _epoch(reader: TableReader, name: str) -> dt.datetime:
         v = dt.datetime(v.year, v.month, v.day)
     if not isinstance(v, dt.datetime):
         raise ScenarioError(key, v, "expected a TOML date-time, e.g. 2022-01-01T19:00:00Z")
-    # Range check first: astimezone() overflows at the datetime limits (years 1 and 9999).
-    if not 1958 <= v.year <= 2100:
-        raise ScenarioError(key, v.isoformat(), "epoch must lie between 1958 and 2100")
+    # Coarse range check first: astimezone() overflows at the datetime limits (years 1 and 9999).
+    end = last_epoch_utc()
+    if not FIRST_EPOCH_UTC.year <= v.year <= end.year:
+        raise ScenarioError(
+            key, v.isoformat(), f"epoch must lie between {FIRST_EPOCH_UTC.date()} and {end.isoformat()} (IGRF-14)"
+        )
     if v.tzinfo is None:
         v = v.replace(tzinfo=dt.UTC)
-    v = v.astimezone(dt.UTC)
-    if not 1958 <= v.year <= 2100:
-        raise ScenarioError(key, v.isoformat(), "epoch must lie between 1958 and 2100")
-    return v
+    return v.astimezone(dt.UTC)
 
 
 def _is_multiple(a: float, b: float) -> bool:
@@ -92,8 +140,15 @@ def parse_simulation(r: TableReader) -> SimulationConfig:
         raise ScenarioError(
             r.key("log_period_s"), log_period, f"must be a whole multiple of simulation.obc_period_s = {obc}"
         )
+    if log_period > duration * (1.0 + 1e-12):
+        raise ScenarioError(
+            r.key("log_period_s"),
+            log_period,
+            f"must be at most simulation.duration_s = {duration} (one logged row per log_period_s)",
+        )
     seed = r.integer("seed", 0, ge=0, le=2**63 - 1)
     epoch = _epoch(r, "epoch_utc")
+    check_run_span(epoch, duration, key=r.key("epoch_utc"))
     r.finish()
     return SimulationConfig(duration, step, obc, seed, epoch, log_period)
 
@@ -275,13 +330,47 @@ def scenario_text(name: str) -> str:
     return resources.files(SHIPPED).joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
+def _read_scenario_file(p: Path) -> str:
+    """Text of the scenario file ``p``; a :class:`ScenarioError` naming the file and the problem otherwise."""
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise ScenarioError("scenario", str(p), "file not found") from None
+    except OSError as exc:
+        raise ScenarioError("scenario", str(p), f"cannot read the file: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError("scenario", str(p), "is a directory, not a scenario file: give a TOML file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError("scenario", str(p), "is not a regular file (a device, pipe or socket): give a TOML file")
+    if st.st_size == 0:
+        raise ScenarioError(
+            "scenario", str(p), "the file is empty: a scenario needs at least [simulation], [orbit] and [spacecraft]"
+        )
+    if st.st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            "scenario",
+            str(p),
+            f"the file has {st.st_size} bytes; a scenario file is text of at most {MAX_SCENARIO_BYTES}",
+        )
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError("scenario", str(p), f"cannot read the file: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            "scenario",
+            str(p),
+            f"not a text file (byte {exc.start} is not UTF-8): a scenario is a UTF-8 TOML text file",
+        ) from None
+
+
 def load_scenario(source: str | Path) -> Scenario:
     """Load a scenario from a TOML file path, or a shipped scenario by name (``"orcasat"``)."""
     p = Path(source)
     if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise ScenarioError("scenario", str(source), "file not found")
-        text, name = p.read_text(encoding="utf-8"), p.stem
+        text, name = _read_scenario_file(p), p.stem
     else:
         text, name = scenario_text(str(source)), str(source)
     try:

@@ -89,11 +89,13 @@ class TableReader:
         *,
         ge: float | None = None,
         gt: float | None = None,
+        max_abs: float | None = None,
         nonzero: bool = False,
     ) -> np.ndarray:
-        """A list of ``size`` finite numbers (any length if ``size`` is None)."""
+        """A list of ``size`` finite numbers (any length if ``size`` is None), each ``>= ge``, ``> gt``
+        and at most ``max_abs`` in magnitude when given."""
         v = self._get(name, default)
-        return check_vector(self.key(name), v, size, ge=ge, gt=gt, nonzero=nonzero)
+        return check_vector(self.key(name), v, size, ge=ge, gt=gt, max_abs=max_abs, nonzero=nonzero)
 
     def matrix(self, name: str, shape: tuple[int | None, int], default: Any = MISSING) -> np.ndarray:
         """A list of rows of finite numbers (``shape[0]`` None: any number of rows)."""
@@ -169,7 +171,7 @@ def check_number(key, v, *, gt=None, ge=None, lt=None, le=None, integer=False) -
     return float(v) if not integer else v
 
 
-def check_vector(key, v, size, *, ge=None, gt=None, nonzero=False) -> np.ndarray:
+def check_vector(key, v, size, *, ge=None, gt=None, max_abs=None, nonzero=False) -> np.ndarray:
     """Validate a list of finite numbers of the given size."""
     if not isinstance(v, list) or (size is not None and len(v) != size):
         raise ScenarioError(key, v, f"expected a list of {size if size is not None else 'N'} numbers")
@@ -180,7 +182,30 @@ def check_vector(key, v, size, *, ge=None, gt=None, nonzero=False) -> np.ndarray
             raise ScenarioError(f"{key}[{i}]", x, f"must be >= {ge}")
         if gt is not None and not x > gt:
             raise ScenarioError(f"{key}[{i}]", x, f"must be > {gt}")
+        if max_abs is not None and abs(x) > max_abs:
+            raise ScenarioError(f"{key}[{i}]", x, f"must be at most {max_abs:g} in magnitude")
     arr = np.array(v, dtype=float)
-    if nonzero and not np.any(arr):
-        raise ScenarioError(key, v, "must not be the zero vector")
+    if nonzero:
+        check_directions(key, arr[None, :], single=True)
     return arr
+
+
+#: Norms accepted for a direction given by its components (normalised after reading): squares stay finite.
+DIRECTION_NORM_RANGE = (1e-6, 1e6)
+
+
+def check_directions(key: str, rows: np.ndarray, *, single: bool = False) -> np.ndarray:
+    """Norms of the direction vectors in ``rows`` (N x 3), each in :data:`DIRECTION_NORM_RANGE`."""
+    lo, hi = DIRECTION_NORM_RANGE
+    # Scaled norms: no overflow warning for huge components (those are rejected just below).
+    scale = np.max(np.abs(rows), axis=1)
+    norms = scale * np.linalg.norm(rows / np.where(scale > 0, scale, 1.0)[:, None], axis=1)
+    for i, (row, n) in enumerate(zip(rows, norms)):
+        where = key if single else f"{key}[{i}]"
+        if n == 0.0:
+            raise ScenarioError(where, row.tolist(), "must not be the zero vector (it is a direction)")
+        if not lo <= n <= hi:
+            raise ScenarioError(
+                where, row.tolist(), f"a direction: its norm must lie in [{lo:g}, {hi:g}] (got {n:.3g})"
+            )
+    return norms

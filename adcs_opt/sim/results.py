@@ -57,8 +57,23 @@ def to_frame(sim: Simulation, raw: RawResult) -> pd.DataFrame:
     return df
 
 
+def non_finite_metrics(row: dict[str, Any]) -> list[str]:
+    """Names of the numeric entries of a summary row that are NaN or infinite."""
+    return [
+        k
+        for k, v in row.items()
+        if isinstance(v, (float, np.floating)) and not isinstance(v, bool) and not np.isfinite(v)
+    ]
+
+
 def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFrame:
-    """One row of headline figures: duration, speed, pointing and rate statistics, invariants."""
+    """One row of headline figures: duration, speed, pointing and rate statistics, invariants.
+
+    ``completed`` is true only for a run that reached its end *and* whose every figure is finite: a
+    NaN or infinite figure (a diverged filter, an estimate never initialised, a NaN state) sets it
+    false, and ``incomplete_reason`` names the figures (for a run stopped early it is the engine's
+    error). A complete run has ``incomplete_reason`` None.
+    """
     row: dict[str, Any] = {
         "scenario": sim.metadata.get("scenario", ""),
         "simulated_s": float(raw.t_s[-1]) if raw.t_s.size else 0.0,
@@ -92,11 +107,18 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
     extra = getattr(sim.onboard, "summary", None)
     if callable(extra) and raw.t_s.size:
         row.update(extra(frame))
+    row["incomplete_reason"] = raw.error
+    bad = non_finite_metrics(row)
+    if bad:
+        row["completed"] = False
+        reason = f"not finite: {', '.join(bad)} (a diverged state or filter, or no valid sample)"
+        row["incomplete_reason"] = f"{raw.error}; {reason}" if raw.error else reason
     return pd.DataFrame([row])
 
 
 def make_result(sim: Simulation, raw: RawResult) -> SimulationResult:
+    """Frame and summary of a run; ``error`` is the engine's, or the summary's reason for an invalid run."""
     frame = to_frame(sim, raw)
-    return SimulationResult(
-        frame=frame, summary=summarise(sim, raw, frame), error=raw.error, metadata=dict(sim.metadata)
-    )
+    summary = summarise(sim, raw, frame)
+    error = raw.error or summary["incomplete_reason"].iloc[0]
+    return SimulationResult(frame=frame, summary=summary, error=error, metadata=dict(sim.metadata))

@@ -348,7 +348,9 @@ def test_toml_datetime_forms_from_text():
         ("yesterday", "expected an ISO 8601 UTC date-time"),
         (20220101, "expected a TOML date-time"),
         (dt.time(19, 0), "expected a TOML date-time"),
-        ("1900-01-01T00:00:00Z", "between 1958 and 2100"),
+        ("1900-01-01T00:00:00Z", "between 1958-01-01 and 2030-01-01"),
+        ("2031-06-01T00:00:00Z", "between 1958-01-01 and 2030-01-01"),
+        ("2100-01-01T00:00:00Z", "(IGRF-14)"),
     ],
 )
 def test_bad_epochs(base_dict, value, fragment):

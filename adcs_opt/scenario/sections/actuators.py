@@ -3,6 +3,26 @@
 Sub-tables ``[actuators.magnetorquers]``, ``[actuators.wheels]`` (+ optional
 ``[actuators.wheels.motor]``), ``[actuators.cmg]`` (+ ``[actuators.cmg.gimbal_motor]``); each is
 optional. :func:`build_actuator_components` turns the config into plant components.
+
+Ranges accepted at load (a CubeSat-to-microsatellite tool; outside them the device is not physical or
+later arithmetic would overflow):
+
+* ``[actuators.magnetorquers]``: ``axes`` rows of norm 1e-6 .. 1e6 (normalised); ``max_dipole_Am2``
+  (0, 100]; ``turns_area_m2`` (0, 1e4]; ``coil_resistance_ohm`` [1e-3, 1e5]; ``supply_voltage_V``
+  (0, 100]; ``current_time_constant_s`` [0, 10].
+* ``[actuators.wheels]``: ``elevation_deg`` (0, 90); ``supply_voltage_V`` (0, 100];
+  ``current_bandwidth_rad_s`` (0, 1e6]; ``bias_speed_rpm`` at most the motor's ``max_speed_rpm`` in
+  magnitude; ``dynamic_imbalance_kg_m2`` [0, 1e-2]; ``axes`` (custom) rows of norm 1e-6 .. 1e6.
+* ``[actuators.wheels.motor]``, ``[actuators.cmg.gimbal_motor]``: ``R_ohm`` [1e-3, 1e4]; ``L_H``
+  [0, 10]; ``Kb_V_s_per_rad``, ``Ki_N_m_per_A`` (0, 10]; ``J_rotor_kg_m2`` (0, 1];
+  ``viscous_N_m_s`` [0, 1]; ``coulomb_N_m`` [0, 1]; ``sign_width_rad_s`` (0, 100];
+  ``max_voltage_V`` (0, 100]; ``max_current_A`` (0, 100]; ``max_speed_rpm`` (0, 1e5];
+  ``idle_power_W`` [0, 1000].
+* ``[actuators.cmg]``: ``skew_deg`` (0, 90]; ``h_Nms`` (0, 100]; ``gimbal_inertia_kg_m2`` (0, 1];
+  ``max_gimbal_rate_deg_s`` (0, 3600]; ``max_gimbal_accel_deg_s2`` (0, 1e6];
+  ``initial_gimbal_angles_deg`` components at most 360 in magnitude; ``lambda0`` (0, 10]; ``mu``
+  [0, 1000]; ``dither_amplitude`` [0, 0.5); ``dither_frequency_rad_s`` (0, 1000]; ``lqr_q_rate``,
+  ``lqr_q_integral``, ``lqr_r_voltage`` [1e-9, 1e9].
 """
 
 from __future__ import annotations
@@ -26,7 +46,7 @@ from adcs_opt.models.actuators.wheels import (
 )
 from adcs_opt.models.plant import PlantComponent
 from adcs_opt.scenario.errors import ScenarioError
-from adcs_opt.scenario.reader import TableReader
+from adcs_opt.scenario.reader import TableReader, check_directions
 from adcs_opt.sizing.catalogue import wheel_motor
 from adcs_opt.synthesis.gimbal_lqr import design_gimbal_speed_loop
 
@@ -66,18 +86,18 @@ class ActuatorsConfig:
 
 def _motor(r: TableReader) -> DCMotorParams:
     m = DCMotorParams(
-        R_a=r.number("R_ohm", gt=0),
-        L_a=r.number("L_H", 0.0, ge=0),
-        K_b=r.number("Kb_V_s_per_rad", gt=0),
-        K_i=r.number("Ki_N_m_per_A", gt=0),
-        J_rotor=r.number("J_rotor_kg_m2", gt=0),
-        B_m=r.number("viscous_N_m_s", 0.0, ge=0),
-        c_coulomb=r.number("coulomb_N_m", 0.0, ge=0),
-        friction_eps=r.number("sign_width_rad_s", 1e-2, gt=0),
-        V_max=r.number("max_voltage_V", gt=0),
-        i_max=r.number("max_current_A", gt=0),
-        omega_max=r.number("max_speed_rpm", gt=0) * RPM,
-        P_idle=r.number("idle_power_W", 0.0, ge=0),
+        R_a=r.number("R_ohm", ge=1e-3, le=1e4),
+        L_a=r.number("L_H", 0.0, ge=0, le=10),
+        K_b=r.number("Kb_V_s_per_rad", gt=0, le=10),
+        K_i=r.number("Ki_N_m_per_A", gt=0, le=10),
+        J_rotor=r.number("J_rotor_kg_m2", gt=0, le=1),
+        B_m=r.number("viscous_N_m_s", 0.0, ge=0, le=1),
+        c_coulomb=r.number("coulomb_N_m", 0.0, ge=0, le=1),
+        friction_eps=r.number("sign_width_rad_s", 1e-2, gt=0, le=100),
+        V_max=r.number("max_voltage_V", gt=0, le=100),
+        i_max=r.number("max_current_A", gt=0, le=100),
+        omega_max=r.number("max_speed_rpm", gt=0, le=1e5) * RPM,
+        P_idle=r.number("idle_power_W", 0.0, ge=0, le=1000),
     )
     r.finish()
     return m
@@ -85,16 +105,14 @@ def _motor(r: TableReader) -> DCMotorParams:
 
 def _magnetorquers(r: TableReader) -> MagnetorquerParams:
     axes = r.matrix("axes", (None, 3), [[1, 0, 0], [0, 1, 0], [0, 0, 1]])
-    norms = np.linalg.norm(axes, axis=1)
-    if np.any(norms == 0):
-        raise ScenarioError(r.key("axes"), axes.tolist(), "every axis must be non-zero")
+    norms = check_directions(r.key("axes"), axes)
     p = MagnetorquerParams(
         axes_B=(axes / norms[:, None]).T,
-        m_max=r.number("max_dipole_Am2", 0.2, gt=0),
-        turns_area=r.number("turns_area_m2", 1.0, gt=0),
-        R_coil=r.number("coil_resistance_ohm", 25.0, gt=0),
-        V_supply=r.number("supply_voltage_V", 5.0, gt=0),
-        tau_current=r.number("current_time_constant_s", 0.0, ge=0),
+        m_max=r.number("max_dipole_Am2", 0.2, gt=0, le=100),
+        turns_area=r.number("turns_area_m2", 1.0, gt=0, le=1e4),
+        R_coil=r.number("coil_resistance_ohm", 25.0, ge=1e-3, le=1e5),
+        V_supply=r.number("supply_voltage_V", 5.0, gt=0, le=100),
+        tau_current=r.number("current_time_constant_s", 0.0, ge=0, le=10),
         saturation=r.string("saturation", "hard", choices=("hard", "smooth")),
         power_model=r.string("power_model", "i2r", choices=("i2r", "vi")),
     )
@@ -106,9 +124,7 @@ def _wheels(r: TableReader) -> WheelsConfig:
     kind = r.string("type", choices=WHEEL_TYPES)
     if kind == "custom":
         axes = r.matrix("axes", (None, 3))
-        norms = np.linalg.norm(axes, axis=1)
-        if np.any(norms == 0):
-            raise ScenarioError(r.key("axes"), axes.tolist(), "every spin axis must be non-zero")
+        norms = check_directions(r.key("axes"), axes)
         geo = WheelGeometry((axes / norms[:, None]).T)
     elif kind == "pyramid":
         geo = pyramid_wheels(
@@ -123,17 +139,23 @@ def _wheels(r: TableReader) -> WheelsConfig:
     if mt is not None:
         motor = _motor(mt)
     else:
+        v_supply = r.number("supply_voltage_V", 5.0, gt=0, le=100)
         try:
-            motor = wheel_motor(part, V_supply=r.number("supply_voltage_V", 5.0, gt=0))
+            motor = wheel_motor(part, V_supply=v_supply)
         except ValueError as e:
             raise ScenarioError(r.key("part"), part, str(e)) from e
+    max_rpm = float(motor.omega_max / RPM)
     electrical = r.boolean("electrical_dynamics", False)
-    pid = current_pid_for_bandwidth(motor, r.number("current_bandwidth_rad_s", 2000.0, gt=0)) if electrical else None
+    pid = (
+        current_pid_for_bandwidth(motor, r.number("current_bandwidth_rad_s", 2000.0, gt=0, le=1e6))
+        if electrical
+        else None
+    )
     opts = WheelClusterOptions(
         electrical=electrical,
         pid=pid,
-        initial_speed=r.number("bias_speed_rpm", 0.0) * RPM,
-        dynamic_imbalance=r.number("dynamic_imbalance_kg_m2", 0.0, ge=0),
+        initial_speed=r.number("bias_speed_rpm", 0.0, ge=-max_rpm, le=max_rpm) * RPM,
+        dynamic_imbalance=r.number("dynamic_imbalance_kg_m2", 0.0, ge=0, le=1e-2),
     )
     r.finish()
     return WheelsConfig(geometry=geo, motor=motor, options=opts)
@@ -146,23 +168,23 @@ def _cmg(r: TableReader) -> CMGConfig:
     cfg = CMGConfig(
         architecture=arch,
         skew_rad=math.radians(r.number("skew_deg", 54.7356, gt=0, le=90)),
-        h_Nms=r.number("h_Nms", gt=0),
-        J_gimbal=r.number("gimbal_inertia_kg_m2", 1e-5, gt=0),
-        rate_max=math.radians(r.number("max_gimbal_rate_deg_s", 115.0, gt=0)),
-        accel_max=math.radians(r.number("max_gimbal_accel_deg_s2", 1150.0, gt=0)),
-        delta0=np.radians(r.vector("initial_gimbal_angles_deg", n, [0.0] * n)),
+        h_Nms=r.number("h_Nms", gt=0, le=100),
+        J_gimbal=r.number("gimbal_inertia_kg_m2", 1e-5, gt=0, le=1),
+        rate_max=math.radians(r.number("max_gimbal_rate_deg_s", 115.0, gt=0, le=3600)),
+        accel_max=math.radians(r.number("max_gimbal_accel_deg_s2", 1150.0, gt=0, le=1e6)),
+        delta0=np.radians(r.vector("initial_gimbal_angles_deg", n, [0.0] * n, max_abs=360.0)),
         gimbal_motor=_motor(gm),
         steering=r.string("steering", "singularity_robust", choices=STEERING),
         steering_params={
-            "lambda0": r.number("lambda0", 0.01, gt=0),
-            "mu": r.number("mu", 10.0, ge=0),
+            "lambda0": r.number("lambda0", 0.01, gt=0, le=10),
+            "mu": r.number("mu", 10.0, ge=0, le=1000),
             "eps0": r.number("dither_amplitude", 0.01, ge=0, lt=0.5),
-            "omega": r.number("dither_frequency_rad_s", math.pi / 2, gt=0),
+            "omega": r.number("dither_frequency_rad_s", math.pi / 2, gt=0, le=1000),
         },
         lqr_weights=(
-            r.number("lqr_q_rate", 1.0, gt=0),
-            r.number("lqr_q_integral", 100.0, gt=0),
-            r.number("lqr_r_voltage", 1.0, gt=0),
+            r.number("lqr_q_rate", 1.0, ge=1e-9, le=1e9),
+            r.number("lqr_q_integral", 100.0, ge=1e-9, le=1e9),
+            r.number("lqr_r_voltage", 1.0, ge=1e-9, le=1e9),
         ),
     )
     r.finish()

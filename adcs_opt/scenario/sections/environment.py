@@ -1,6 +1,26 @@
 """Scenario sections [environment], [disturbances] and [passive]: parsers and the component builder.
 
 Units: keys ending in ``_deg`` are degrees and converted to radians here; everything else is SI.
+
+Ranges accepted at load (outside them the value is not physical for a small satellite, or later
+arithmetic would overflow):
+
+* ``[environment]``: ``igrf_degree`` 1..13; ``field_step_s`` [0, 600] (0: the field at every grid
+  point); ``field_rate_step_s`` (0, 10]; ``f107``, ``f107a`` [50, 400] (sfu); ``ap`` [0, 400].
+* ``[disturbances.body]``: ``drag_coefficient`` (0, 5]; ``box_dimensions_m`` components (0, 10];
+  ``centre_offset_m`` components at most 10 in magnitude; ``specular``, ``diffuse`` [0, 1] with
+  ``specular + diffuse <= 1``; ``[[disturbances.body.faces]]``: ``area_m2`` (0, 100], ``normal`` a
+  direction (norm 1e-6 .. 1e6), ``centre_m`` components at most 10 in magnitude.
+* ``[passive]``: ``hub_mass_kg`` (0, 1e4]; ``deploy_start_s``, ``deploy_duration_s`` [0, 1e8].
+  ``[[passive.booms]]``: ``root_m`` components at most 10 in magnitude, ``direction`` a direction,
+  ``length_m`` (0, 100], ``rod_mass_kg``, ``tip_mass_kg`` [0, 100], ``tip_radius_m`` [0, 1].
+  ``[passive.magnet]``: ``dipole_A_m2`` components at most 100 in magnitude.
+  ``[[passive.hysteresis_rods]]``: ``axis`` a direction, ``length_m`` (0, 1], ``diameter_m``
+  (0, 0.1], ``coercivity_A_m`` (0, 1e4], ``remanence_T`` (0, 2.5) below ``saturation_T`` (0, 2.5],
+  ``initial_flux_T`` at most ``saturation_T`` in magnitude.
+  ``[passive.aero_panels]``: ``count`` 2..16, ``length_m``, ``width_m`` (0, 10], ``mass_kg``
+  (0, 100], ``aperture_deg``, ``stowed_angle_deg`` [0, 180], ``hinge_axial_m`` [-10, 10],
+  ``hinge_radius_m`` [0, 10], ``axis`` a direction, ``drag_coefficient`` (0, 5], the deployment keys.
 """
 
 from __future__ import annotations
@@ -36,6 +56,8 @@ from adcs_opt.scenario.reader import TableReader
 
 #: ORCASat parasitic dipole (seed table 3) [A m^2].
 ORCASAT_DIPOLE_A_M2 = (0.00707, 0.0, 0.00707)
+MAX_LENGTH_M = 10.0  #: largest body dimension, offset or lever arm [m]
+MAX_TIME_S = 1e8  #: the longest run (``simulation.duration_s``) [s]
 
 
 def parse_environment(reader: TableReader) -> EnvironmentConfig:
@@ -43,7 +65,7 @@ def parse_environment(reader: TableReader) -> EnvironmentConfig:
     cfg = EnvironmentConfig(
         field_model=reader.string("field_model", "igrf", choices=FIELD_MODELS),
         igrf_degree=reader.integer("igrf_degree", 13, ge=1, le=13),
-        field_step_s=reader.number("field_step_s", 10.0, ge=0.0),
+        field_step_s=reader.number("field_step_s", 10.0, ge=0.0, le=600.0),
         field_rate_step_s=reader.number("field_rate_step_s", 0.5, gt=0.0, le=10.0),
         sun=reader.boolean("sun", True),
         eclipse_model=reader.string("eclipse_model", "conical", choices=ECLIPSE_MODELS),
@@ -77,10 +99,10 @@ def _parse_body(reader: TableReader | None) -> FacetedBody:
     if faces:
         areas, normals, centres, cs, cdiff = [], [], [], [], []
         for f in faces:
-            areas.append(f.number("area_m2", gt=0.0))
+            areas.append(f.number("area_m2", gt=0.0, le=100.0))
             n = f.vector("normal", 3, nonzero=True)
             normals.append(n / np.linalg.norm(n))
-            centres.append(f.vector("centre_m", 3))
+            centres.append(f.vector("centre_m", 3, max_abs=MAX_LENGTH_M))
             cs.append(f.number("specular", 0.1, ge=0.0, le=1.0))
             cdiff.append(f.number("diffuse", 0.2, ge=0.0, le=1.0))
             if cs[-1] + cdiff[-1] > 1.0:
@@ -88,8 +110,8 @@ def _parse_body(reader: TableReader | None) -> FacetedBody:
             f.finish()
         reader.finish()
         return FacetedBody(np.array(areas), np.array(normals).T, np.array(centres).T, cd, np.array(cs), np.array(cdiff))
-    dims = reader.vector("box_dimensions_m", 3, [0.34, 0.1, 0.1], gt=0.0)
-    offset = reader.vector("centre_offset_m", 3, [0.01, 0.0, 0.0])
+    dims = reader.vector("box_dimensions_m", 3, [0.34, 0.1, 0.1], gt=0.0, max_abs=MAX_LENGTH_M)
+    offset = reader.vector("centre_offset_m", 3, [0.01, 0.0, 0.0], max_abs=MAX_LENGTH_M)
     spec = reader.number("specular", 0.1, ge=0.0, le=1.0)
     diff = reader.number("diffuse", 0.2, ge=0.0, le=1.0)
     if spec + diff > 1.0:
@@ -135,8 +157,8 @@ class PassiveConfig:
 
 
 def _deployment(r: TableReader) -> Deployment:
-    start = r.number("deploy_start_s", 0.0, ge=0.0)
-    duration = r.number("deploy_duration_s", 0.0, ge=0.0)
+    start = r.number("deploy_start_s", 0.0, ge=0.0, le=MAX_TIME_S)
+    duration = r.number("deploy_duration_s", 0.0, ge=0.0, le=MAX_TIME_S)
     if duration == 0.0 and start > 0.0:
         raise ScenarioError(
             r.key("deploy_duration_s"),
@@ -152,51 +174,55 @@ def parse_passive(reader: TableReader) -> PassiveConfig:
 
     Sub-tables: ``[[passive.booms]]``, ``[passive.magnet]``, ``[[passive.hysteresis_rods]]``, ``[passive.aero_panels]``.
     """
-    hub = reader.number("hub_mass_kg", gt=0.0) if reader.has("hub_mass_kg") else None
+    hub = reader.number("hub_mass_kg", gt=0.0, le=1e4) if reader.has("hub_mass_kg") else None
     boom_dep = _deployment(reader)
     booms = []
     for b in reader.tables("booms"):
         booms.append(
             BoomSpec(
-                root_B_m=tuple(b.vector("root_m", 3, [0.0, 0.0, 0.05])),
+                root_B_m=tuple(b.vector("root_m", 3, [0.0, 0.0, 0.05], max_abs=MAX_LENGTH_M)),
                 direction_B=tuple(b.vector("direction", 3, nonzero=True)),
-                length_m=b.number("length_m", gt=0.0),
-                rod_mass_kg=b.number("rod_mass_kg", ge=0.0),
-                tip_mass_kg=b.number("tip_mass_kg", ge=0.0),
-                tip_radius_m=b.number("tip_radius_m", 0.01, ge=0.0),
+                length_m=b.number("length_m", gt=0.0, le=100.0),
+                rod_mass_kg=b.number("rod_mass_kg", ge=0.0, le=100.0),
+                tip_mass_kg=b.number("tip_mass_kg", ge=0.0, le=100.0),
+                tip_radius_m=b.number("tip_radius_m", 0.01, ge=0.0, le=1.0),
             )
         )
         b.finish()
     magnet = None
     mt = reader.table("magnet")
     if mt is not None:
-        magnet = tuple(mt.vector("dipole_A_m2", 3))
+        magnet = tuple(mt.vector("dipole_A_m2", 3, max_abs=100.0))
         mt.finish()
     rods = []
     for r in reader.tables("hysteresis_rods"):
         axis = tuple(r.vector("axis", 3, nonzero=True))
-        length = r.number("length_m", 0.095, gt=0.0)
-        diameter = r.number("diameter_m", 0.001, gt=0.0)
-        hc = r.number("coercivity_A_m", 12.0, gt=0.0)
-        br = r.number("remanence_T", 0.004, gt=0.0)
-        bs = r.number("saturation_T", 0.025, gt=0.0)
+        length = r.number("length_m", 0.095, gt=0.0, le=1.0)
+        diameter = r.number("diameter_m", 0.001, gt=0.0, le=0.1)
+        hc = r.number("coercivity_A_m", 12.0, gt=0.0, le=1e4)
+        br = r.number("remanence_T", 0.004, gt=0.0, lt=2.5)
+        bs = r.number("saturation_T", 0.025, gt=0.0, le=2.5)
         if not br < bs:
             raise ScenarioError(r.key("remanence_T"), br, f"must be < saturation_T = {bs}")
         material = HysteresisMaterial(Hc=hc, Br=br, Bs=bs)
-        rods.append(RodConfig(axis, float(np.pi * diameter**2 / 4 * length), material, r.number("initial_flux_T", 0.0)))
+        rods.append(
+            RodConfig(
+                axis, float(np.pi * diameter**2 / 4 * length), material, r.number("initial_flux_T", 0.0, ge=-bs, le=bs)
+            )
+        )
         r.finish()
     panels, panel_dep = None, Deployment()
     pt = reader.table("aero_panels")
     if pt is not None:
         panels = AeroPanelSpec(
             count=pt.integer("count", 4, ge=2, le=16),
-            length_m=pt.number("length_m", 0.3, gt=0.0),
-            width_m=pt.number("width_m", 0.1, gt=0.0),
-            mass_kg=pt.number("mass_kg", 0.05, gt=0.0),
+            length_m=pt.number("length_m", 0.3, gt=0.0, le=MAX_LENGTH_M),
+            width_m=pt.number("width_m", 0.1, gt=0.0, le=MAX_LENGTH_M),
+            mass_kg=pt.number("mass_kg", 0.05, gt=0.0, le=100.0),
             aperture_rad=np.deg2rad(pt.number("aperture_deg", 30.0, ge=0.0, le=180.0)),
             stowed_angle_rad=np.deg2rad(pt.number("stowed_angle_deg", 180.0, ge=0.0, le=180.0)),
-            hinge_axial_m=pt.number("hinge_axial_m", -0.17),
-            hinge_radius_m=pt.number("hinge_radius_m", 0.05, ge=0.0),
+            hinge_axial_m=pt.number("hinge_axial_m", -0.17, ge=-MAX_LENGTH_M, le=MAX_LENGTH_M),
+            hinge_radius_m=pt.number("hinge_radius_m", 0.05, ge=0.0, le=MAX_LENGTH_M),
             axis_B=tuple(pt.vector("axis", 3, [1.0, 0.0, 0.0], nonzero=True)),
             drag_coefficient=pt.number("drag_coefficient", 2.2, gt=0.0, le=5.0),
         )

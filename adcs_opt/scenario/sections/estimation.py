@@ -8,6 +8,11 @@ configured ARW/RRW times this factor); ``aekf_process_noise_rad_s2`` (1e-5, angu
 noise density [rad/s^(3/2)]); ``magnetometer_model_sigma_deg`` (0.5: reference-field model error
 added to the magnetometer's own noise, for the truncated on-board IGRF).
 
+Ranges accepted at load: ``initial_attitude_sigma_deg`` (0, 180]; ``initial_bias_sigma_deg_s``
+(0, 10]; ``initial_rate_sigma_deg_s`` (0, 6000] (100 rad/s, the largest initial rate);
+``gyro_noise_scale`` [1e-3, 1e3]; ``aekf_process_noise_rad_s2`` [0, 1];
+``magnetometer_model_sigma_deg`` [0, 90].
+
 The builder maps the configured sensors to measurements: fine and coarse sun sensors and the nadir
 sensor give vector updates (references ``sun_I`` and ``nadir_I``), the magnetometer a vector update
 (reference ``B_I``, its noise in tesla converted with the reference field strength), the star tracker
@@ -64,11 +69,11 @@ def parse_estimation(reader: TableReader) -> EstimationConfig:
         determination=reader.string("determination", "triad", choices=DETERMINATION_METHODS),
         filter=reader.string("filter", "mekf", choices=FILTERS),
         initial_attitude_sigma_rad=reader.number("initial_attitude_sigma_deg", 20.0, gt=0, le=180) * _DEG,
-        initial_bias_sigma_rad_s=reader.number("initial_bias_sigma_deg_s", 0.1, gt=0) * _DEG,
-        initial_rate_sigma_rad_s=reader.number("initial_rate_sigma_deg_s", 0.5, gt=0) * _DEG,
-        gyro_noise_scale=reader.number("gyro_noise_scale", 1.0, gt=0),
-        aekf_process_noise=reader.number("aekf_process_noise_rad_s2", 1e-5, ge=0),
-        magnetometer_model_sigma_rad=reader.number("magnetometer_model_sigma_deg", 0.5, ge=0) * _DEG,
+        initial_bias_sigma_rad_s=reader.number("initial_bias_sigma_deg_s", 0.1, gt=0, le=10) * _DEG,
+        initial_rate_sigma_rad_s=reader.number("initial_rate_sigma_deg_s", 0.5, gt=0, le=6000) * _DEG,
+        gyro_noise_scale=reader.number("gyro_noise_scale", 1.0, ge=1e-3, le=1e3),
+        aekf_process_noise=reader.number("aekf_process_noise_rad_s2", 1e-5, ge=0, le=1),
+        magnetometer_model_sigma_rad=reader.number("magnetometer_model_sigma_deg", 0.5, ge=0, le=90) * _DEG,
     )
     reader.finish()
     return cfg

@@ -1,8 +1,8 @@
 """The ``[obc]`` table: on-board computer parameters (seed section 10) and the builder.
 
-Keys: ``igrf_degree`` (1..13, default 10), ``gps_reset_interval_s`` (> 0, default 60),
+Keys: ``igrf_degree`` (1..13, default 10), ``gps_reset_interval_s`` ((0, 1e8], default 60),
 ``never_reset`` (default false; true disables GPS resets), ``propagator_substeps`` (RK4 steps per
-on-board tick, default 1).
+on-board tick, 1..1000, default 1).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ class ObcConfig:
 def parse_obc(reader: TableReader) -> ObcConfig:
     """Parse ``[obc]``; ``never_reset = true`` sets an infinite reset interval."""
     degree = reader.integer("igrf_degree", 10, ge=1, le=13)
-    interval = reader.number("gps_reset_interval_s", 60.0, gt=0.0)
+    interval = reader.number("gps_reset_interval_s", 60.0, gt=0.0, le=1e8)
     if reader.boolean("never_reset", False):
         interval = float("inf")
     substeps = reader.integer("propagator_substeps", 1, ge=1, le=1000)

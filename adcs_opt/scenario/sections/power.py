@@ -5,6 +5,9 @@
 normal = [1.0, 0.0, 0.0]     # outward normal, body frame
 peak_power_W = 7.5           # full sun, normal incidence, 1 AU
 ```
+
+Ranges accepted at load: ``normal`` a direction (norm 1e-6 .. 1e6, normalised); ``peak_power_W``
+[0, 1e4].
 """
 
 from __future__ import annotations

@@ -10,6 +10,26 @@ components, T, rad/s, m).
 failure keys, ``failure_bias`` in rad/s with one entry per wheel) measures the wheels of
 ``[actuators.wheels]``: it is parsed into a :class:`TachometerConfig` and bound to the plant's wheel
 cluster by :func:`build_sensors` (the loader rejects it without ``[actuators.wheels]``).
+
+Ranges accepted at load (outside them the value is not a physical sensor, or later arithmetic would
+overflow or divide by zero):
+
+* every table: ``period_s`` (0, 3600]; ``boresight`` a direction (norm 1e-6 .. 1e6); ``fail_at_s``
+  [0, 1e8]; ``misalignment_deg`` components at most 90 in magnitude; ``scale`` (scale-factor errors)
+  components at most 1; ``failure_bias`` components at most 2 (unit-vector sensors), 1e-3 T
+  (magnetometer), 10 rad/s (gyro, tachometer), 1e5 m (GPS).
+* ``fine_sun``: ``fov_deg`` (0, 360]; ``sigma_deg`` [0, 90]; ``min_illumination`` [0, 1].
+* ``coarse_sun``: ``normals`` rows of norm 1e-6 .. 1e6; ``sigma`` [0, 1]; ``saturation`` (0, 10];
+  ``lsb`` [0, 1] (fractions of the full-scale current); ``albedo`` [0, 1]; ``min_illumination`` [0, 1].
+* ``magnetometer``: ``sigma_nT`` [0, 1e5]; ``bias_nT`` components at most 1e5; ``range_uT`` [1, 1e4]
+  (the field in LEO is 20-60 uT); ``lsb_nT`` [0, 1e4].
+* ``gyro``: ``arw_deg_sqrt_h`` [0, 100]; ``rrw_deg_s_sqrt_s`` [0, 1]; ``initial_bias_deg_s`` [0, 10];
+  ``range_deg_s`` [1, 1e4]; ``lsb_deg_s`` [0, 10].
+* ``nadir``: ``fov_deg`` (0, 180); ``sigma_deg`` [0, 90].
+* ``star_tracker``: ``sigma_cross_arcsec``, ``sigma_about_arcsec`` [0, 36000]; ``sun_exclusion_deg``,
+  ``earth_exclusion_deg`` [0, 180); ``max_rate_deg_s`` (0, 100].
+* ``gps``: ``sigma_position_m`` [0, 1e5]; ``sigma_velocity_m_s`` [0, 1e3].
+* ``wheel_tachometer``: ``sigma_rpm``, ``lsb_rpm`` [0, 1e4].
 """
 
 from __future__ import annotations
@@ -34,13 +54,18 @@ from adcs_opt.models.sensors import (
     WheelTachometer,
 )
 from adcs_opt.scenario.errors import ScenarioError
-from adcs_opt.scenario.reader import TableReader
+from adcs_opt.scenario.reader import TableReader, check_directions
 
 _DEG = np.pi / 180.0
 _ARCSEC = _DEG / 3600.0
 _RPM = np.pi / 30.0
+MAX_PERIOD_S = 3600.0  #: longest sample period [s]
+MAX_FAIL_AT_S = 1e8  #: the longest run (``simulation.duration_s``) [s]
+MAX_MISALIGNMENT_DEG = 90.0
+MAX_SCALE_ERROR = 1.0  #: scale-factor error, fraction (1 = 100 %)
 SENSOR_KINDS = ("fine_sun", "coarse_sun", "magnetometer", "gyro", "nadir", "star_tracker", "gps")
 TACHOMETER_KIND = "wheel_tachometer"
+ENCODER_KIND = "gimbal_encoder"
 
 
 @dataclass(frozen=True)
@@ -92,25 +117,26 @@ class SensorsConfig:
         return None
 
 
-def _failure(r: TableReader, primary_size: int | None) -> FailureConfig:
+def _failure(r: TableReader, primary_size: int | None, bias_max_abs: float) -> FailureConfig:
+    """Failure keys; ``bias_max_abs`` bounds ``failure_bias`` in the primary output's SI unit."""
     mode = r.string("failure_mode", "none", choices=FAILURE_MODES)
     if mode == "none":
         t = float("inf")
         if r.has("fail_at_s"):
-            r.number("fail_at_s", ge=0.0)  # validated (and consumed) even though unused
+            r.number("fail_at_s", ge=0.0, le=MAX_FAIL_AT_S)  # validated (and consumed) even though unused
     else:
-        t = r.number("fail_at_s", ge=0.0)  # required for a failure
+        t = r.number("fail_at_s", ge=0.0, le=MAX_FAIL_AT_S)  # required for a failure
     bias = ()
     if mode == "bias":
-        bias = tuple(r.vector("failure_bias", primary_size))
+        bias = tuple(r.vector("failure_bias", primary_size, max_abs=bias_max_abs))
     elif r.has("failure_bias"):
         raise ScenarioError(r.key("failure_bias"), r.data["failure_bias"], "only allowed with failure_mode = 'bias'")
     return FailureConfig(mode=mode, fail_at_s=t, bias=bias)
 
 
-def _build(r: TableReader, cls, primary_size: int, **kw) -> Sensor:
+def _build(r: TableReader, cls, primary_size: int, bias_max_abs: float, **kw) -> Sensor:
     """The sensor ``cls(**kw)`` with its failure-injection keys (primary output of ``primary_size``)."""
-    kw["failure"] = _failure(r, primary_size)
+    kw["failure"] = _failure(r, primary_size, bias_max_abs)
     try:
         return cls(**kw)
     except SensorParameterError as exc:
@@ -121,110 +147,115 @@ def _fine_sun(r: TableReader) -> Sensor:
     d = FineSunSensor()
     kw = dict(
         name=r.string("name", "fss"),
-        period_s=r.number("period_s", d.period_s, gt=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         boresight_B=tuple(r.vector("boresight", 3, list(d.boresight_B), nonzero=True)),
         fov_rad=r.number("fov_deg", 180.0, gt=0, le=360.0) * _DEG,
-        sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0) * _DEG,
-        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0]) * _DEG),
+        sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0, le=90) * _DEG,
+        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0], max_abs=MAX_MISALIGNMENT_DEG) * _DEG),
         min_illumination=r.number("min_illumination", d.min_illumination, ge=0, le=1),
     )
-    return _build(r, FineSunSensor, 3, **kw)
+    return _build(r, FineSunSensor, 3, 2.0, **kw)
 
 
 def _coarse_sun(r: TableReader) -> Sensor:
     d = CoarseSunSensors()
-    normals = r.matrix("normals", (None, 3)).T if r.has("normals") else np.asarray(d.normals_B)
+    if r.has("normals"):
+        rows = r.matrix("normals", (None, 3))
+        check_directions(r.key("normals"), rows)
+        normals = rows.T
+    else:
+        normals = np.asarray(d.normals_B)
     kw = dict(
         name=r.string("name", "css"),
-        period_s=r.number("period_s", d.period_s, gt=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         normals_B=tuple(map(tuple, normals)),
-        sigma=r.number("sigma", d.sigma, ge=0),
-        saturation=r.number("saturation", d.saturation, gt=0),
-        lsb=r.number("lsb", d.lsb, ge=0),
+        sigma=r.number("sigma", d.sigma, ge=0, le=1),
+        saturation=r.number("saturation", d.saturation, gt=0, le=10),
+        lsb=r.number("lsb", d.lsb, ge=0, le=1),
         albedo_coefficient=r.number("albedo", d.albedo_coefficient, ge=0, le=1),
         min_illumination=r.number("min_illumination", d.min_illumination, ge=0, le=1),
     )
-    return _build(r, CoarseSunSensors, normals.shape[1], **kw)
+    return _build(r, CoarseSunSensors, normals.shape[1], 2.0, **kw)
 
 
 def _magnetometer(r: TableReader) -> Sensor:
     d = Magnetometer()
     kw = dict(
         name=r.string("name", "mag"),
-        period_s=r.number("period_s", d.period_s, gt=0),
-        sigma_T=r.number("sigma_nT", d.sigma_T * 1e9, ge=0) * 1e-9,
-        bias_T=tuple(r.vector("bias_nT", 3, [0.0, 0.0, 0.0]) * 1e-9),
-        scale=tuple(r.vector("scale", 3, [0.0, 0.0, 0.0])),
-        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0]) * _DEG),
-        range_T=r.number("range_uT", d.range_T * 1e6, gt=0) * 1e-6,
-        lsb_T=r.number("lsb_nT", d.lsb_T * 1e9, ge=0) * 1e-9,
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
+        sigma_T=r.number("sigma_nT", d.sigma_T * 1e9, ge=0, le=1e5) * 1e-9,
+        bias_T=tuple(r.vector("bias_nT", 3, [0.0, 0.0, 0.0], max_abs=1e5) * 1e-9),
+        scale=tuple(r.vector("scale", 3, [0.0, 0.0, 0.0], max_abs=MAX_SCALE_ERROR)),
+        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0], max_abs=MAX_MISALIGNMENT_DEG) * _DEG),
+        range_T=r.number("range_uT", d.range_T * 1e6, ge=1.0, le=1e4) * 1e-6,
+        lsb_T=r.number("lsb_nT", d.lsb_T * 1e9, ge=0, le=1e4) * 1e-9,
     )
-    return _build(r, Magnetometer, 3, **kw)
+    return _build(r, Magnetometer, 3, 1e-3, **kw)
 
 
 def _gyro(r: TableReader) -> Sensor:
     d = Gyro()
     kw = dict(
         name=r.string("name", "gyro"),
-        period_s=r.number("period_s", d.period_s, gt=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         # ARW [deg/sqrt(h)] -> [rad/s^(1/2)]: 1 deg/sqrt(h) = (pi/180)/60 rad/sqrt(s).
-        sigma_v=r.number("arw_deg_sqrt_h", d.sigma_v / _DEG * 60.0, ge=0) * _DEG / 60.0,
-        sigma_u=r.number("rrw_deg_s_sqrt_s", d.sigma_u / _DEG, ge=0) * _DEG,
-        initial_bias_sigma=r.number("initial_bias_deg_s", d.initial_bias_sigma / _DEG, ge=0) * _DEG,
-        scale=tuple(r.vector("scale", 3, [0.0, 0.0, 0.0])),
-        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0]) * _DEG),
-        range_rad_s=r.number("range_deg_s", d.range_rad_s / _DEG, gt=0) * _DEG,
-        lsb_rad_s=r.number("lsb_deg_s", 0.0, ge=0) * _DEG,
+        sigma_v=r.number("arw_deg_sqrt_h", d.sigma_v / _DEG * 60.0, ge=0, le=100) * _DEG / 60.0,
+        sigma_u=r.number("rrw_deg_s_sqrt_s", d.sigma_u / _DEG, ge=0, le=1) * _DEG,
+        initial_bias_sigma=r.number("initial_bias_deg_s", d.initial_bias_sigma / _DEG, ge=0, le=10) * _DEG,
+        scale=tuple(r.vector("scale", 3, [0.0, 0.0, 0.0], max_abs=MAX_SCALE_ERROR)),
+        misalignment_rad=tuple(r.vector("misalignment_deg", 3, [0.0, 0.0, 0.0], max_abs=MAX_MISALIGNMENT_DEG) * _DEG),
+        range_rad_s=r.number("range_deg_s", d.range_rad_s / _DEG, ge=1.0, le=1e4) * _DEG,
+        lsb_rad_s=r.number("lsb_deg_s", 0.0, ge=0, le=10) * _DEG,
     )
-    return _build(r, Gyro, 3, **kw)
+    return _build(r, Gyro, 3, 10.0, **kw)
 
 
 def _nadir(r: TableReader) -> Sensor:
     d = NadirSensor()
     kw = dict(
         name=r.string("name", "nadir"),
-        period_s=r.number("period_s", d.period_s, gt=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         boresight_B=tuple(r.vector("boresight", 3, list(d.boresight_B), nonzero=True)),
         fov_rad=r.number("fov_deg", d.fov_rad / _DEG, gt=0, lt=180.0) * _DEG,
-        sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0) * _DEG,
+        sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0, le=90) * _DEG,
     )
-    return _build(r, NadirSensor, 3, **kw)
+    return _build(r, NadirSensor, 3, 2.0, **kw)
 
 
 def _star_tracker(r: TableReader) -> Sensor:
     d = StarTracker()
     kw = dict(
         name=r.string("name", "star_tracker"),
-        period_s=r.number("period_s", d.period_s, gt=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         boresight_B=tuple(r.vector("boresight", 3, list(d.boresight_B), nonzero=True)),
-        sigma_cross_rad=r.number("sigma_cross_arcsec", d.sigma_cross_rad / _ARCSEC, ge=0) * _ARCSEC,
-        sigma_about_rad=r.number("sigma_about_arcsec", d.sigma_about_rad / _ARCSEC, ge=0) * _ARCSEC,
+        sigma_cross_rad=r.number("sigma_cross_arcsec", d.sigma_cross_rad / _ARCSEC, ge=0, le=36000) * _ARCSEC,
+        sigma_about_rad=r.number("sigma_about_arcsec", d.sigma_about_rad / _ARCSEC, ge=0, le=36000) * _ARCSEC,
         sun_exclusion_rad=r.number("sun_exclusion_deg", d.sun_exclusion_rad / _DEG, ge=0, lt=180) * _DEG,
         earth_exclusion_rad=r.number("earth_exclusion_deg", d.earth_exclusion_rad / _DEG, ge=0, lt=180) * _DEG,
-        max_rate_rad_s=r.number("max_rate_deg_s", d.max_rate_rad_s / _DEG, gt=0) * _DEG,
+        max_rate_rad_s=r.number("max_rate_deg_s", d.max_rate_rad_s / _DEG, gt=0, le=100) * _DEG,
     )
-    return _build(r, StarTracker, 4, **kw)
+    return _build(r, StarTracker, 4, 2.0, **kw)
 
 
 def _gps(r: TableReader) -> Sensor:
     d = GPS()
     kw = dict(
         name=r.string("name", "gps"),
-        period_s=r.number("period_s", d.period_s, gt=0),
-        sigma_r_m=r.number("sigma_position_m", d.sigma_r_m, ge=0),
-        sigma_v_m_s=r.number("sigma_velocity_m_s", d.sigma_v_m_s, ge=0),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
+        sigma_r_m=r.number("sigma_position_m", d.sigma_r_m, ge=0, le=1e5),
+        sigma_v_m_s=r.number("sigma_velocity_m_s", d.sigma_v_m_s, ge=0, le=1e3),
     )
-    return _build(r, GPS, 3, **kw)
+    return _build(r, GPS, 3, 1e5, **kw)
 
 
 def _tachometer(r: TableReader) -> TachometerConfig:
     d = TachometerConfig()
     name = r.string("name", d.name)
-    period = r.number("period_s", d.period_s, gt=0)
-    sigma = r.number("sigma_rpm", d.sigma_rad_s / _RPM, ge=0) * _RPM
-    lsb = r.number("lsb_rpm", d.lsb_rad_s / _RPM, ge=0) * _RPM
+    period = r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S)
+    sigma = r.number("sigma_rpm", d.sigma_rad_s / _RPM, ge=0, le=1e4) * _RPM
+    lsb = r.number("lsb_rpm", d.lsb_rad_s / _RPM, ge=0, le=1e4) * _RPM
     try:
-        failure = _failure(r, None)  # one bias entry per wheel: checked when bound to [actuators.wheels]
+        failure = _failure(r, None, 10.0)  # one bias entry per wheel: checked when bound to [actuators.wheels]
     except SensorParameterError as exc:
         raise ScenarioError(r.key("failure_bias"), r.data.get("failure_bias"), str(exc)) from exc
     return TachometerConfig(name=name, period_s=period, sigma_rad_s=sigma, lsb_rad_s=lsb, failure=failure)
