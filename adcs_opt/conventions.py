@@ -13,10 +13,12 @@ Control*, 2014, ch. 2; seed sections 3-4)
       (``adcs_opt.models.attitude.to_scalar_first`` / ``from_scalar_first``).
 
 Frames (letters used in every name, e.g. ``omega_BI_B`` = rate of B w.r.t. I, in B components)
-    * ``I``: Earth-centred inertial, mean equator and equinox of date (the GCRF/J2000 difference,
-      ~0.3 deg of precession since 2000, is ignored, as in the seed's Simulink models).
-    * ``E``: Earth-centred Earth-fixed, rotated from I by the IAU-82 Greenwich mean sidereal
-      angle about i3 (polar motion and nutation ignored).
+    * ``I``: Earth-centred inertial, the GCRS (J2000 mean equator and equinox; FK5 axes, the 0.02
+      arcsec frame bias neglected), as used by star trackers, SPICE and most published examples.
+    * ``E``: Earth-centred Earth-fixed (pseudo-Earth-fixed): rotated from I by the IAU-76 precession,
+      the IAU-80 nutation and the IAU-82 sidereal angle (Vallado's FK5 reduction; polar motion
+      neglected). :mod:`adcs_opt.models.frames` states the chain and its accuracy; SGP4's TEME
+      output is converted into I there.
     * ``O``: LVLH / orbit frame of seed 2.2: o3 towards nadir, o2 opposite the orbit angular
       momentum, o1 = o2 x o3 (along the velocity for a circular orbit).
     * ``B``: body frame, principal axes of the ORCASat scenario; aligned with O in nominal pointing.

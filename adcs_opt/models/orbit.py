@@ -28,6 +28,7 @@ from sgp4.io import compute_checksum
 from adcs_opt import backend as bk
 from adcs_opt.conventions import J2_EARTH, MU_EARTH_M3_S2, R_EARTH_M
 from adcs_opt.errors import AdcsOptError
+from adcs_opt.models.frames import julian_date, teme_to_gcrs
 
 #: Halley iterations of :func:`solve_kepler`: 4 already leave a residual below 2 ulp of |E| + |M| for
 #: 0 <= e <= 1 - 1e-12 from the starting guesses used (tests/models/test_orbit.py); 6 for margin.
@@ -200,7 +201,8 @@ def two_body_j2_acceleration(r_I, *, mu=MU_EARTH_M3_S2, j2=J2_EARTH, r_e=R_EARTH
     """Point-mass + J2 zonal gravity [m/s^2], ECI (Vallado eq. 8-30; Curtis eq. 10.30).
 
     ``a_J2 = -3/2 J2 mu R_E^2 / r^5 [x (1 - 5 z^2/r^2), y (1 - 5 z^2/r^2), z (3 - 5 z^2/r^2)]``, the
-    Earth's polar axis being i3 (precession/nutation of the equator ignored, as for the I frame).
+    Earth's polar axis being taken as i3 of I (the GCRS): the pole of date is ~0.1 deg from it in the
+    2020s (precession), which tilts the J2 term by that angle (a relative error of ~2e-3 of J2).
     """
     r2 = bk.fmax(bk.dot(r_I, r_I), _R_MIN_M**2)
     r1 = bk.sqrt(r2)
@@ -332,13 +334,12 @@ def tle_epoch(line1: str, line2: str) -> _dt.datetime:
 def propagate_sgp4(t_s, line1: str, line2: str, *, epoch_utc: _dt.datetime) -> OrbitTrajectory:
     """Positions [m] and velocities [m/s] from a TLE with SGP4 (``sgp4`` package, WGS72 constants).
 
-    ``t_s`` [s] counts from ``epoch_utc`` (naive means UTC). Frame: SGP4 outputs TEME, which is
-    **taken as the I frame**. TEME differs from the mean-of-date I frame by the nutation (|dpsi| <~ 19
-    arcsec, |deps| <~ 10 arcsec: a rotation below 1e-4 rad, i.e. < 0.7 km in position and < 0.8 m/s in
-    velocity in LEO), which is within the ~1 km accuracy of a TLE. This choice keeps Earth-fixed
-    positions exact: the package's I -> E rotation (:func:`adcs_opt.models.frames.eci_to_ecef`, GMST
-    about i3 with nutation ignored) is precisely the TEME -> PEF rotation of Vallado eq. 3-90, so the
-    magnetic field, drag and ground track see the SGP4 position without the nutation error.
+    ``t_s`` [s] counts from ``epoch_utc`` (naive means UTC). SGP4 outputs TEME (true equator, mean
+    equinox of date); positions and velocities are rotated into the I frame (GCRS) with
+    :func:`adcs_opt.models.frames.teme_to_gcrs` (IAU-76/FK5 precession and IAU-80 nutation, Vallado
+    eq. 3-90; reproduces the TEME -> J2000 example of Vallado et al. 2006, AIAA 2006-6753, to 1 m).
+    The velocity is rotated without the transport term of the slowly turning TEME axes (< 1e-11
+    rad/s, i.e. < 1e-4 m/s).
     """
     if not isinstance(epoch_utc, _dt.datetime):
         raise OrbitError(f"propagate_sgp4: epoch_utc = {epoch_utc!r}; expected a datetime (UTC)")
@@ -356,7 +357,10 @@ def propagate_sgp4(t_s, line1: str, line2: str, *, epoch_utc: _dt.datetime) -> O
         raise OrbitError(
             f"propagate_sgp4: SGP4 error {int(err[k])} at t = {t[k]} s: {SGP4_ERRORS.get(int(err[k]), 'unknown')}"
         )
-    return OrbitTrajectory(t_s=t, r_I=1e3 * np.asarray(r_km).T, v_I=1e3 * np.asarray(v_km_s).T)
+    jd_tt = julian_date(epoch_utc) + t / 86400.0
+    r_I = teme_to_gcrs(1e3 * np.asarray(r_km).T, jd_tt)
+    v_I = teme_to_gcrs(1e3 * np.asarray(v_km_s).T, jd_tt)
+    return OrbitTrajectory(t_s=t, r_I=r_I, v_I=v_I)
 
 
 # ----------------------------------------------------------------------------- builder for the scenario

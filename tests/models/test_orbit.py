@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from adcs_opt.conventions import J2_EARTH, MU_EARTH_M3_S2, R_EARTH_M
 from adcs_opt.models import orbit as o
+from adcs_opt.models.frames import julian_date, teme_to_gcrs
 
 # ORCASat orbit, seed Table 3
 ORCA = dict(
@@ -256,8 +257,15 @@ def test_sgp4_matches_package_and_j2_propagator_over_one_orbit():
     s = o.propagate_sgp4(t, ISS_L1, ISS_L2, epoch_utc=ep)
     sat = Satrec.twoline2rv(ISS_L1, ISS_L2)
     _, r_km, v_km_s = sat.sgp4_tsince(t[-1] / 60.0)
-    assert np.linalg.norm(s.r_I[:, -1] - 1e3 * np.array(r_km)) < 0.05  # same instant, in metres
-    assert np.linalg.norm(s.v_I[:, -1] - 1e3 * np.array(v_km_s)) < 1e-4  # [m/s]
+    # The package's TEME output rotated to the GCRS (the rotation itself is checked against Vallado's
+    # TEME -> J2000 example in test_frames.py); a rotation keeps the norms.
+    jd = julian_date(ep) + t[-1] / 86400.0
+    assert np.linalg.norm(s.r_I[:, -1] - teme_to_gcrs(1e3 * np.array(r_km), jd)) < 0.05  # same instant, in metres
+    assert np.linalg.norm(s.v_I[:, -1] - teme_to_gcrs(1e3 * np.array(v_km_s), jd)) < 1e-4  # [m/s]
+    assert np.linalg.norm(s.r_I[:, -1]) == pytest.approx(1e3 * np.linalg.norm(r_km), abs=1e-3)
+    # TEME and GCRS differ by the precession since 2000 (8.7 years: 0.12 deg about the ecliptic pole),
+    # up to ~14 km at this radius (8.9 km for this position)
+    assert 5e3 < np.linalg.norm(s.r_I[:, -1] - 1e3 * np.array(r_km)) < 2e4
     assert 6.6e6 < np.min(np.linalg.norm(s.r_I, axis=0)) < np.max(np.linalg.norm(s.r_I, axis=0)) < 6.8e6
     j2 = o.propagate_orbit(t, s.r_I[:, 0], s.v_I[:, 0], model="j2")
     kep = o.propagate_orbit(t, s.r_I[:, 0], s.v_I[:, 0], model="two_body")

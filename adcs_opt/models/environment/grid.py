@@ -5,9 +5,10 @@ for ``N`` instants at once. The orbit does not depend on the attitude (seed Figu
 runs once per simulation, before the attitude loop.
 
 Geomagnetic field and its rate
-    ``B_I`` is the field model evaluated in ECEF and rotated to ECI by the sidereal angle
-    (:mod:`adcs_opt.models.frames`). Its inertial time derivative ``B_dot_I`` is a **local central
-    difference along the osculating motion**::
+    ``B_I`` is the field model evaluated in ECEF and rotated to the GCRS by the frame chain of
+    :mod:`adcs_opt.models.frames` (precession-nutation once per 0.01 day, GMST at every point).
+    Its inertial time derivative ``B_dot_I`` is a **local central difference along the osculating
+    motion**::
 
         B_dot_I(t) = (B_I(t + d, r + v d) - B_I(t - d, r - v d)) / (2 d)
 
@@ -18,7 +19,7 @@ Geomagnetic field and its rate
     and interpolated with the cubic Hermite spline through the values and rates
     (:class:`scipy.interpolate.CubicHermiteSpline`), the error of which is tested.
 Sun and eclipse
-    Vallado's low-precision sun (mean of date), the unit vector and distance from the spacecraft,
+    Vallado's low-precision sun (rotated to the GCRS), the unit vector and distance from the spacecraft,
     and the illumination fraction of the configured shadow model.
 Atmosphere
     Density at the WGS84 height (exponential table or NRLMSIS), and the velocity relative to the
@@ -41,7 +42,13 @@ from adcs_opt.models.environment.eclipse import ECLIPSE_MODELS, illumination_fra
 from adcs_opt.models.environment.geodetic import ecef_to_geodetic
 from adcs_opt.models.environment.igrf import IGRF_MAX_DEGREE, decimal_year, igrf_ecef
 from adcs_opt.models.environment.sun import sun_position_eci
-from adcs_opt.models.frames import atmosphere_relative_velocity_I, ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
+from adcs_opt.models.frames import (
+    atmosphere_relative_velocity_I,
+    earth_orientation,
+    ecef_to_eci,
+    eci_to_ecef,
+    julian_date,
+)
 
 FIELD_MODELS = ("igrf", "dipole", "none")
 ATMOSPHERE_MODELS = ("exponential", "nrlmsis", "none")
@@ -108,15 +115,15 @@ class EnvironmentConfig:
 
 def field_eci(t_s, r_I, *, jd0: float, year: float, config: EnvironmentConfig) -> np.ndarray:
     """Geomagnetic flux density ``B_I`` (3, N) [T] at times ``t_s`` [s after ``jd0``] and ECI positions."""
-    theta = gmst_rad(jd0 + np.asarray(t_s, dtype=float) / 86400.0)
-    r_E = eci_to_ecef(r_I, theta)
+    theta, A_TEME_I = earth_orientation(jd0 + np.atleast_1d(np.asarray(t_s, dtype=float)) / 86400.0)
+    r_E = eci_to_ecef(r_I, theta, A_TEME_I=A_TEME_I)
     if config.field_model == "igrf":
         B_E = igrf_ecef(r_E, year, degree=config.igrf_degree)
     elif config.field_model == "dipole":
         B_E = dipole_ecef(r_E, year)
     else:
         return np.zeros_like(np.asarray(r_I, dtype=float))
-    return ecef_to_eci(B_E, theta)
+    return ecef_to_eci(B_E, theta, A_TEME_I=A_TEME_I).reshape(np.shape(r_I))
 
 
 def _field_and_rate(t_s, r_I, v_I, *, jd0, year, config):
@@ -188,7 +195,8 @@ def evaluate_environment(
         fields["illumination"] = np.zeros(t_s.size)
         fields["sun_distance"] = np.full(t_s.size, 1.495978707e11)
     if config.atmosphere != "none":
-        geo = ecef_to_geodetic(eci_to_ecef(r_I, gmst_rad(jd)))
+        theta, A_TEME_I = earth_orientation(jd)
+        geo = ecef_to_geodetic(eci_to_ecef(r_I, theta, A_TEME_I=A_TEME_I))
         if config.atmosphere == "exponential":
             fields["rho"] = atmosphere_density(geo.alt_m)
         else:

@@ -264,13 +264,14 @@ def igrf_ned(geodetic_lat_rad, lon_rad, alt_m, decimal_year_value, *, degree: in
     return bk.vec(cos_d * north_c + sin_d * down_c, east, cos_d * down_c - sin_d * north_c)
 
 
-def igrf_eci(r_I, decimal_year_value, *, gmst_rad, degree: int = IGRF_MAX_DEGREE):
-    """IGRF-14 field in ECI components ``B_I`` [T] at ECI positions ``r_I`` [m].
+def igrf_eci(r_I, decimal_year_value, *, gmst_rad, A_TEME_I, degree: int = IGRF_MAX_DEGREE):
+    """IGRF-14 field in GCRS components ``B_I`` [T] at GCRS positions ``r_I`` [m].
 
-    ``gmst_rad`` is the Greenwich sidereal angle (:func:`adcs_opt.models.frames.gmst_rad`) at
-    each position; I and E are related as in :mod:`adcs_opt.models.frames`.
+    ``gmst_rad`` is the Greenwich mean sidereal angle and ``A_TEME_I`` the precession-nutation
+    matrix at each position (:func:`adcs_opt.models.frames.earth_orientation`); I and E are related
+    as in :mod:`adcs_opt.models.frames`.
     """
     from adcs_opt.models.frames import ecef_to_eci, eci_to_ecef
 
-    B_E = igrf_ecef(eci_to_ecef(r_I, gmst_rad), decimal_year_value, degree=degree)
-    return ecef_to_eci(B_E, gmst_rad)
+    B_E = igrf_ecef(eci_to_ecef(r_I, gmst_rad, A_TEME_I=A_TEME_I), decimal_year_value, degree=degree)
+    return ecef_to_eci(B_E, gmst_rad, A_TEME_I=A_TEME_I)

@@ -2,9 +2,13 @@
 
 Vallado, *Fundamentals of Astrodynamics and Applications*, 4th ed., algorithm 29 (from the
 *Astronomical Almanac*, low-precision formulae for the sun, accuracy 0.01 deg for 1950-2050).
-The result is the geocentric position of the sun in the **mean-of-date** equatorial frame,
-the ``I`` frame of :mod:`adcs_opt.conventions`. Written against :mod:`adcs_opt.backend`, so the
-Julian date may be a float, a numpy array or a CasADi symbol (on-board model).
+The algorithm gives the geocentric position of the sun in the **mean-of-date** equatorial frame
+(its mean longitude includes the annual aberration, so the direction is the apparent one); it is
+rotated into the ``I`` frame (GCRS, J2000 axes) by the IAU-76 precession
+(:func:`adcs_opt.models.frames.precession_dcm_MI`, Vallado eq. 3-89). Against the JPL DE421
+ephemeris (skyfield, apparent geocentric direction) the result is within 0.006 deg over 2020-2030
+(tests/models/environment/test_sun.py). Written against :mod:`adcs_opt.backend`, so the Julian
+date may be a float, a numpy array or a CasADi symbol (on-board model).
 """
 
 from __future__ import annotations
@@ -15,13 +19,13 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import AU_M
-from adcs_opt.models.frames import julian_date
+from adcs_opt.models.frames import julian_date, precession_angles_iau76
 
 _DEG = np.pi / 180.0
 
 
 def sun_position_eci(t):
-    """Geocentric sun position ``r_sun_I`` (3, ...) [m], mean equator and equinox of date.
+    """Geocentric sun position ``r_sun_I`` (3, ...) [m] in the I frame (GCRS, J2000 axes).
 
     Parameters
     ----------
@@ -46,4 +50,17 @@ def sun_position_eci(t):
     r_au = 1.000140612 - 0.016708617 * bk.cos(M) - 0.000139589 * bk.cos(2.0 * M)
     eps = (23.439291 - 0.0130042 * T) * _DEG
     r = r_au * AU_M
-    return bk.vec(r * bk.cos(ecl_lon), r * bk.cos(eps) * bk.sin(ecl_lon), r * bk.sin(eps) * bk.sin(ecl_lon))
+    x, y, z = r * bk.cos(ecl_lon), r * bk.cos(eps) * bk.sin(ecl_lon), r * bk.sin(eps) * bk.sin(ecl_lon)
+    return _mod_to_gcrs(x, y, z, jd)
+
+
+def _mod_to_gcrs(x, y, z, jd):
+    """``A_MI^T r_MOD`` elementwise (works on scalars, (N,) arrays and CasADi symbols)."""
+    zeta, theta, zz = precession_angles_iau76(jd)
+    # A_MI = R3(-z) R2(theta) R3(-zeta); apply its transpose R3(zeta) R2(-theta) R3(z).
+    cz, sz = bk.cos(zz), bk.sin(zz)
+    x1, y1 = cz * x + sz * y, -sz * x + cz * y  # R3(z)
+    ct, st = bk.cos(theta), bk.sin(theta)
+    x2, z2 = ct * x1 + st * z, -st * x1 + ct * z  # R2(-theta)
+    ce, se = bk.cos(zeta), bk.sin(zeta)
+    return bk.vec(ce * x2 + se * y1, -se * x2 + ce * y1, z2)  # R3(zeta)

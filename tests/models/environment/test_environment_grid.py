@@ -11,7 +11,7 @@ from adcs_opt.conventions import MU_EARTH_M3_S2, OMEGA_EARTH_RAD_S
 from adcs_opt.models.context import ENV_SIZE, unpack_env
 from adcs_opt.models.environment import EnvironmentConfig, evaluate_environment, igrf_eci, sun_position_eci
 from adcs_opt.models.environment.grid import EnvironmentConfigError
-from adcs_opt.models.frames import gmst_rad, julian_date
+from adcs_opt.models.frames import earth_orientation, julian_date
 
 EPOCH = dt.datetime(2022, 1, 1, 19, 0, 0)
 
@@ -33,9 +33,9 @@ def test_fields_are_consistent():
     assert env.shape == (ENV_SIZE, t.size)
     e = unpack_env(env)
     jd = julian_date(EPOCH) + t / 86400.0
-    assert np.allclose(
-        e["B_I"], igrf_eci(r, 2022.0 + 19 / 24 / 365 + 3000 / 86400 / 365, gmst_rad=gmst_rad(jd)), atol=2e-12
-    )
+    theta, A_TEME_I = earth_orientation(jd)
+    year = 2022.0 + 19 / 24 / 365 + 3000 / 86400 / 365
+    assert np.allclose(e["B_I"], igrf_eci(r, year, gmst_rad=theta, A_TEME_I=A_TEME_I), atol=2e-12)
     assert np.allclose(np.linalg.norm(e["sun_I"], axis=0), 1.0)
     s = sun_position_eci(jd)
     assert np.allclose(e["sun_distance"], np.linalg.norm(s - r, axis=0))

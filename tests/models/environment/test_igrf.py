@@ -21,7 +21,7 @@ from adcs_opt.models.environment import (
     ned_basis_E,
 )
 from adcs_opt.models.environment.igrf import IgrfInputError, gauss_coefficients, igrf_table
-from adcs_opt.models.frames import ecef_to_eci, eci_to_ecef
+from adcs_opt.models.frames import dcm_teme_from_gcrs, ecef_to_eci, eci_to_ecef, teme_from_gcrs_along
 
 RNG = np.random.default_rng(20240601)
 
@@ -100,7 +100,8 @@ def test_casadi_parity_ecef_ned_eci_and_symbolic_year():
     lat, lon, alt = ca.SX.sym("lat"), ca.SX.sym("lon"), ca.SX.sym("alt")
     g = ca.Function("g", [lat, lon, alt], [igrf_ned(lat, lon, alt, 2026.3)])
     th = ca.SX.sym("th")
-    h = ca.Function("h", [r, th], [igrf_eci(r, 2026.3, gmst_rad=th)])
+    A = dcm_teme_from_gcrs(2461100.5)
+    h = ca.Function("h", [r, th], [igrf_eci(r, 2026.3, gmst_rad=th, A_TEME_I=A)])
     for _ in range(5):
         p = RNG.normal(size=3)
         p *= 6.9e6 / np.linalg.norm(p)
@@ -109,20 +110,23 @@ def test_casadi_parity_ecef_ned_eci_and_symbolic_year():
         assert np.allclose(to_numpy(trunc), igrf_ecef(p, 2026.3, degree=8), atol=1e-15, rtol=1e-12)
         geo = (0.3, -1.2, 5e5)
         assert np.allclose(to_numpy(g(*geo)), igrf_ned(*geo, 2026.3), atol=1e-15, rtol=1e-12)
-        assert np.allclose(to_numpy(h(p, 1.1)), igrf_eci(p, 2026.3, gmst_rad=1.1), atol=1e-15, rtol=1e-12)
+        assert np.allclose(to_numpy(h(p, 1.1)), igrf_eci(p, 2026.3, gmst_rad=1.1, A_TEME_I=A), atol=1e-15, rtol=1e-12)
     # truncation error of degree 8 is tens of nT at LEO, not zero
     p = np.array([6.9e6, 0.0, 0.0])
     assert 1e-9 < np.linalg.norm(igrf_ecef(p, 2026.3) - igrf_ecef(p, 2026.3, degree=8)) < 5e-7
 
 
 def test_eci_is_rotated_ecef_and_pole_is_finite():
-    r_I = np.array([[7e6, 0.0], [0.0, 0.0], [1e5, 7e6]])
     th = np.array([0.7, 2.0])
-    B_I = igrf_eci(r_I, 2022.0, gmst_rad=th)
-    assert np.allclose(eci_to_ecef(B_I, th), igrf_ecef(eci_to_ecef(r_I, th), 2022.0), atol=1e-18)
+    A = teme_from_gcrs_along(np.array([2459581.29, 2459581.3]))
+    r_E = np.array([[7e6, 0.0], [0.0, 0.0], [1e5, 7e6]])  # the second point on the polar axis
+    r_I = ecef_to_eci(r_E, th, A_TEME_I=A)
+    B_I = igrf_eci(r_I, 2022.0, gmst_rad=th, A_TEME_I=A)
+    assert np.allclose(eci_to_ecef(r_I, th, A_TEME_I=A), r_E, atol=1e-8)
+    assert np.allclose(eci_to_ecef(B_I, th, A_TEME_I=A), igrf_ecef(r_E, 2022.0), atol=1e-18)
     assert np.all(np.isfinite(B_I))
     near = igrf_ecef(np.array([1.0, 0.0, 7e6]), 2022.0)
-    assert np.allclose(B_I[:, 1], ecef_to_eci(near, th[1]), atol=1e-12)
+    assert np.allclose(B_I[:, 1], ecef_to_eci(near, th[1], A_TEME_I=A[:, :, 1]), atol=1e-12)
 
 
 def test_geodetic_round_trip_and_ned_basis():

@@ -20,6 +20,7 @@ import numpy as np
 from adcs_opt.conventions import MU_EARTH_M3_S2
 from adcs_opt.models.attitude import quat_to_dcm
 from adcs_opt.models.environment import EnvironmentConfig, evaluate_environment
+from adcs_opt.models.frames import julian_date, precession_dcm_MI
 from adcs_opt.models.passive import HysteresisMaterial, HysteresisRod, PermanentMagnet
 from adcs_opt.models.plant import build_plant
 from adcs_opt.sim.integrators import rk4_multistep_function
@@ -35,6 +36,12 @@ def test_magnet_and_rods_damp_tumble_and_track_field():
     u = n * t
     r = a * np.vstack([np.cos(u), np.sin(u) * np.cos(inc), np.sin(u) * np.sin(inc)])
     v = a * n * np.vstack([-np.sin(u), np.cos(u) * np.cos(inc), np.cos(u) * np.sin(inc)])
+    # The case was set up with this orbit in the mean-of-date frame, I's definition until issue 15; I
+    # is now the GCRS, so the orbit is rotated by the precession at the epoch (0.31 deg) to keep the
+    # same orbit relative to the Earth, hence the same field history (unrotated, the ground track
+    # moves by ~35 km and the settled mean angle from 9.0 to 10.3 deg: the tumble is chaotic).
+    A_MI = np.asarray(precession_dcm_MI(julian_date(dt.datetime(2022, 1, 1, 19))))
+    r, v = A_MI.T @ r, A_MI.T @ v
     env = evaluate_environment(
         t, r, v, epoch_utc=dt.datetime(2022, 1, 1, 19), config=EnvironmentConfig(sun=False, atmosphere="none")
     )
