@@ -11,7 +11,8 @@ Per tick, :meth:`OnboardComputer.step`
    (:func:`adcs_opt.models.environment.igrf_ecef`, with the IGRF coefficients frozen at the
    epoch's decimal year, rotated to ECI by the sidereal angle ``theta(t) = theta0 + theta_dot t``,
    ``theta0`` and ``theta_dot`` from the IAU-82 GMST of :func:`adcs_opt.models.frames.gmst_rad` at the
-   epoch: the linear form differs from IAU-82 by < 1e-9 rad over a year);
+   epoch: the linear form differs from IAU-82 by < 1e-9 rad over a year), with the precession-nutation
+   matrix ``A_TEME_I`` held at its epoch value (it turns by < 0.2 arcsec per day);
 3. propagates ``[r_I, v_I]`` by ``dt`` with fixed-step RK4 of
    :func:`adcs_opt.models.orbit.two_body_j2_acceleration` (``n_substeps`` steps per tick).
 
@@ -31,7 +32,7 @@ import numpy as np
 from adcs_opt import backend as bk
 from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.environment import decimal_year, igrf_ecef, sun_position_eci
-from adcs_opt.models.frames import ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
+from adcs_opt.models.frames import dcm_teme_from_gcrs, ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
 from adcs_opt.models.orbit import two_body_j2_acceleration
 from adcs_opt.models.plant import Signal
 
@@ -125,6 +126,7 @@ class OnboardComputer:
         self.jd_epoch = julian_date(config.epoch_utc)
         self.decimal_year = decimal_year(config.epoch_utc)
         self.theta0 = float(gmst_rad(self.jd_epoch))
+        self.A_TEME_I = dcm_teme_from_gcrs(self.jd_epoch)
         # Sidereal rate of the IAU-82 model at the epoch, central difference over one solar day, in
         # which the sidereal angle advances by one turn plus ~0.0172 rad [rad/s].
         d = float(gmst_rad(self.jd_epoch + 0.5)) - float(gmst_rad(self.jd_epoch - 0.5))
@@ -145,8 +147,9 @@ class OnboardComputer:
         sun_I = r_sun - r_I
         sun_I = sun_I / bk.norm(sun_I)
         theta = self.sidereal_angle(t)
-        B_E = igrf_ecef(eci_to_ecef(r_I, theta), self.decimal_year, degree=int(self.config.igrf_degree))
-        return sun_I, ecef_to_eci(B_E, theta)
+        r_E = eci_to_ecef(r_I, theta, A_TEME_I=self.A_TEME_I)
+        B_E = igrf_ecef(r_E, self.decimal_year, degree=int(self.config.igrf_degree))
+        return sun_I, ecef_to_eci(B_E, theta, A_TEME_I=self.A_TEME_I)
 
     def step(self, x_obc, meas: dict, t, dt: float) -> OnboardStep:
         """One tick at time ``t`` [s]: GPS reset, references, propagation by ``dt`` [s].

@@ -10,7 +10,7 @@ import pytest
 
 from adcs_opt.models.context import PlantContext, pack_env
 from adcs_opt.models.environment import decimal_year, igrf_eci, sun_position_eci
-from adcs_opt.models.frames import gmst_rad, julian_date
+from adcs_opt.models.frames import dcm_teme_from_gcrs, gmst_rad, julian_date
 from adcs_opt.models.orbit import kepler_to_eci, orbital_period, propagate_orbit
 from adcs_opt.models.sensors import GPS
 from adcs_opt.obc import OnboardComputer, OnboardConfig, OnboardConfigError, reference_errors
@@ -86,7 +86,8 @@ def test_onboard_references_against_truth_environment():
     errs13, errs5 = [], []
     for k in range(0, t.size, 50):
         jd = jd0 + t[k] / 86400.0
-        B_true = np.asarray(igrf_eci(r[:, k], decimal_year(EPOCH), gmst_rad=float(gmst_rad(jd)), degree=13))
+        A = dcm_teme_from_gcrs(jd)
+        B_true = np.asarray(igrf_eci(r[:, k], decimal_year(EPOCH), gmst_rad=float(gmst_rad(jd)), A_TEME_I=A))
         s = np.asarray(sun_position_eci(jd)) - r[:, k]
         s_true = s / np.linalg.norm(s)
         for obc, store in ((obc13, errs13), (obc5, errs5)):
