@@ -1,0 +1,328 @@
+"""Monte Carlo campaigns: the [montecarlo] table, per-run reproducibility, kill and resume, serial ==
+LocalCluster, failing runs recorded (adcs_opt.scenario.sections.montecarlo, adcs_opt.sim.montecarlo)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from adcs_opt.cli import main
+from adcs_opt.scenario import ScenarioError, load_scenario, parse_scenario, scenario_text
+from adcs_opt.scenario.sections.montecarlo import Dispersion
+from adcs_opt.sim import montecarlo as mc
+
+MC_TABLE = """
+[montecarlo]
+seed = 11
+
+[montecarlo.initial_rate_deg_s]
+distribution = "normal"
+sigma = 2.0
+
+[montecarlo.initial_attitude_deg]
+distribution = "truncated_normal"
+sigma = 10.0
+bounds = [-30.0, 30.0]
+
+[montecarlo.inertia_fraction]
+distribution = "uniform"
+bounds = [-0.05, 0.05]
+
+[montecarlo.gyro_bias_deg_s]
+distribution = "normal"
+sigma = 0.1
+"""
+DURATION_S = 20.0
+
+
+def _orcasat_with(table: dict | None) -> dict:
+    data = tomllib.loads(scenario_text("orcasat"))
+    if table is not None:
+        data["montecarlo"] = table
+    return data
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mc") / "orcasat_mc.toml"
+    path.write_text(scenario_text("orcasat") + MC_TABLE, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def scenario(scenario_file):
+    return mc.with_duration(load_scenario(scenario_file), DURATION_S)
+
+
+def _identity(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.drop(columns=[c for c in mc.TIMING_COLUMNS if c in frame]).reset_index(drop=True)
+
+
+# ------------------------------------------------------------------------------------ the table
+def test_table_parses_every_quantity():
+    table = tomllib.loads(MC_TABLE)["montecarlo"]
+    table["magnetometer_bias_nT"] = {"distribution": "normal", "sigma": 200.0}
+    table["noise_seed"] = "fixed"
+    cfg = parse_scenario(_orcasat_with(table)).sections["montecarlo"]
+    assert cfg.seed == 11 and cfg.noise_seed == "fixed"
+    assert {d.name for d in cfg.dispersions} == set(mc.QUANTITIES)
+    d = cfg.dispersion("initial_attitude_deg")
+    assert d.distribution == "truncated_normal" and d.sigma == 10.0 and d.bounds == (-30.0, 30.0)
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "match"),
+    [
+        ({"initial_rate_deg_s": {"distribution": "gauss", "sigma": 1.0}}, "initial_rate_deg_s.distribution", "allowed"),
+        ({"initial_rate_deg_s": {"sigma": 1.0}}, "initial_rate_deg_s.distribution", "required"),
+        ({"initial_rate_deg_s": {"distribution": "normal"}}, "initial_rate_deg_s.sigma", "required"),
+        ({"initial_rate_deg_s": {"distribution": "normal", "sigma": -1.0}}, "initial_rate_deg_s.sigma", "> 0"),
+        ({"initial_rate_deg_s": {"distribution": "normal", "sigma": 1e4}}, "initial_rate_deg_s.sigma", "<= 1000"),
+        (
+            {"initial_rate_deg_s": {"distribution": "normal", "sigma": 1.0, "bounds": [-1, 1]}},
+            "initial_rate_deg_s.bounds",
+            "only with distribution 'uniform' or 'truncated_normal'",
+        ),
+        (
+            {"initial_rate_deg_s": {"distribution": "uniform", "sigma": 1.0, "bounds": [-1, 1]}},
+            "initial_rate_deg_s.sigma",
+            "only with distribution 'normal'",
+        ),
+        ({"initial_rate_deg_s": {"distribution": "uniform"}}, "initial_rate_deg_s.bounds", "required"),
+        (
+            {"initial_rate_deg_s": {"distribution": "uniform", "bounds": [1.0, -1.0]}},
+            "initial_rate_deg_s.bounds",
+            "lo < hi",
+        ),
+        (
+            {"initial_rate_deg_s": {"distribution": "uniform", "bounds": [0.5, 1.0]}},
+            "initial_rate_deg_s.bounds",
+            "lo <= 0 <= hi",
+        ),
+        (
+            {"initial_rate_deg_s": {"distribution": "truncated_normal", "sigma": 1.0, "bounds": [-1.0]}},
+            "initial_rate_deg_s.bounds",
+            "list of 2",
+        ),
+        (
+            {"initial_rate_deg_s": {"distribution": "uniform", "bounds": [-1.0, float("nan")]}},
+            "initial_rate_deg_s.bounds[1]",
+            "finite",
+        ),
+        (
+            {"initial_attitude_deg": {"distribution": "uniform", "bounds": [-200.0, 10.0]}},
+            "initial_attitude_deg.bounds",
+            "within",
+        ),
+        ({"inertia_fraction": {"distribution": "normal", "sigma": 0.01}}, "inertia_fraction.distribution", "allowed"),
+        (
+            {"inertia_fraction": {"distribution": "uniform", "bounds": [-1.0, 0.1]}},
+            "inertia_fraction.bounds",
+            "lo > -1",
+        ),
+        (
+            {"inertia_fraction": {"distribution": "uniform", "bounds": [-0.5, 0.5]}},
+            "inertia_fraction.bounds",
+            "triangle inequality",
+        ),
+        ({"initial_rate_deg_s": 3.0}, "initial_rate_deg_s", "expected a table"),
+        ({"initial_rates": {"distribution": "normal", "sigma": 1.0}}, "initial_rates", "unknown key"),
+        ({"initial_rate_deg_s": {"distribution": "normal", "sigma": 1.0, "mean": 2}}, "initial_rate_deg_s.mean", "unknown key"),
+        ({"noise_seed": "random"}, "noise_seed", "allowed values"),
+        ({"seed": -3}, "seed", ">= 0"),
+        ({"seed": 1.5}, "seed", "integer"),
+    ],
+)
+def test_table_errors_name_key_value_and_allowed(table, key, match):
+    with pytest.raises(ScenarioError, match=match) as info:
+        parse_scenario(_orcasat_with(table))
+    assert info.value.key == f"montecarlo.{key}"
+
+
+@pytest.mark.parametrize("kind", ["magnetometer", "gyro"])
+def test_sensor_bias_dispersion_needs_its_sensor(kind):
+    data = _orcasat_with(
+        {f"{kind}_bias_{'nT' if kind == 'magnetometer' else 'deg_s'}": {"distribution": "normal", "sigma": 1.0}}
+    )
+    del data["sensors"][kind]
+    with pytest.raises(ScenarioError, match=rf"add a \[sensors.{kind}\] table") as info:
+        parse_scenario(data)
+    assert info.value.key.startswith(f"montecarlo.{kind}_bias")
+
+
+def test_truncated_normal_stays_in_bounds_with_the_right_spread():
+    rng = np.random.default_rng(0)
+    x = Dispersion("x", "truncated_normal", sigma=1.0, bounds=(-1.0, 2.0)).draw(rng, 200_000)
+    assert x.min() >= -1.0 and x.max() <= 2.0
+    # Mean of N(0, 1) truncated to [-1, 2]: (phi(-1) - phi(2)) / (Phi(2) - Phi(-1)) = 0.2288 (closed form).
+    assert abs(x.mean() - 0.22879) < 0.005
+    u = Dispersion("u", "uniform", bounds=(-2.0, 1.0)).draw(rng, 200_000)
+    assert u.min() >= -2.0 and u.max() <= 1.0 and abs(u.mean() + 0.5) < 0.01
+
+
+# ------------------------------------------------------------------------------------ draws and runs
+def test_draws_depend_on_the_run_index_alone(scenario):
+    a, b = mc.draw_run(scenario, 5), mc.draw_run(scenario, 5)
+    assert a.seed == b.seed and all(np.array_equal(a.draws[k], b.draws[k]) for k in a.draws)
+    assert mc.draw_run(scenario, 6).seed != a.seed
+    # Removing a dispersion leaves the other quantities' draws unchanged (one stream per quantity).
+    cfg = scenario.sections["montecarlo"]
+    fewer = type(cfg)(seed=cfg.seed, noise_seed=cfg.noise_seed, dispersions=cfg.dispersions[1:])
+    other = mc.draw_run(
+        type(scenario)(**{**scenario.__dict__, "sections": {**scenario.sections, "montecarlo": fewer}}), 5
+    )
+    assert other.seed == a.seed
+    assert np.array_equal(other.draws["inertia_fraction"], a.draws["inertia_fraction"])
+
+
+def test_dispersed_values_are_applied_and_physical(scenario):
+    draw = mc.draw_run(scenario, 3)
+    sc, values = mc.dispersed_scenario(scenario, draw)
+    assert sc.simulation.seed == draw.seed
+    np.testing.assert_allclose(
+        sc.initial_state.omega_BI_B, scenario.initial_state.omega_BI_B + np.radians(draw.draws["initial_rate_deg_s"])
+    )
+    from adcs_opt.models.attitude import attitude_error_angle
+
+    angle = np.degrees(float(attitude_error_angle(sc.initial_state.q, scenario.initial_state.q)))
+    assert angle == pytest.approx(values["initial_attitude_angle [deg]"], rel=1e-9)
+    lam0 = np.linalg.eigvalsh(scenario.spacecraft.inertia_B)
+    np.testing.assert_allclose(
+        np.linalg.eigvalsh(sc.spacecraft.inertia_B), lam0 * (1 + draw.draws["inertia_fraction"]), rtol=1e-12
+    )
+    gyro = sc.sections["sensors"].by_kind("gyro")
+    np.testing.assert_allclose(
+        gyro.own_initial_state(np.random.default_rng(0)), np.radians(draw.draws["gyro_bias_deg_s"])
+    )
+    # The nominal scenario is untouched.
+    assert scenario.sections["sensors"].by_kind("gyro").initial_bias is None
+
+
+def test_a_run_is_reproducible_from_its_index_alone(scenario):
+    first = mc.run_one(scenario, 4)
+    again = mc.run_one(scenario, 4)
+    assert first["completed"], first["error"]
+    assert {k: v for k, v in first.items() if k not in mc.TIMING_COLUMNS} == {
+        k: v for k, v in again.items() if k not in mc.TIMING_COLUMNS
+    }
+    assert first["seed"] == mc.draw_run(scenario, 4).seed
+    assert "mean_estimation_error_deg" in first and "initial_rate_x [deg/s]" in first
+
+
+# ------------------------------------------------------------------------------------ campaigns
+def test_serial_and_local_cluster_give_identical_rows(scenario, tmp_path):
+    serial = mc.run_campaign(scenario, 4, tmp_path / "serial", workers=1)
+    cluster = mc.run_campaign(scenario, 4, tmp_path / "cluster", workers=2)
+    assert serial.summary["mode"] == "serial" and cluster.summary["mode"] == "local_cluster"
+    assert list(serial.frame["run"]) == [0, 1, 2, 3]
+    pd.testing.assert_frame_equal(_identity(serial.frame), _identity(cluster.frame), check_exact=True)
+    s = json.loads((tmp_path / "serial" / mc.SUMMARY_FILE).read_text())
+    assert s["runs"] == 4 and s["failed"] == 0 and s["aggregate_real_time_factor"] > 0
+    m = s["metrics"]["mean_estimation_error_deg"]
+    assert m["n"] == 4 and m["std"] > 0 and m["min"] <= m["mean"] <= m["max"] and m["p95"] <= m["max"]
+    assert (tmp_path / "serial" / mc.PLOT_FILE).stat().st_size > 10_000
+
+
+def test_failing_run_is_recorded_and_the_campaign_completes(scenario, tmp_path, monkeypatch):
+    original = mc.dispersed_scenario
+
+    def fail_run_2(sc, draw):
+        if draw.index == 2:
+            raise RuntimeError("injected failure of run 2")
+        return original(sc, draw)
+
+    monkeypatch.setattr(mc, "dispersed_scenario", fail_run_2)
+    result = mc.run_campaign(scenario, 4, tmp_path, workers=1)
+    frame = result.frame
+    assert list(frame["run"]) == [0, 1, 2, 3]
+    assert list(frame["completed"]) == [True, True, False, True]
+    assert frame.loc[2, "error"] == "RuntimeError: injected failure of run 2"
+    assert frame.loc[2, "seed"] == mc.draw_run(scenario, 2).seed
+    summary = json.loads((tmp_path / mc.SUMMARY_FILE).read_text())
+    assert summary["failed"] == 1 and summary["completed"] == 3
+    assert summary["failures"] == {"2": "RuntimeError: injected failure of run 2"}
+    assert summary["metrics"]["final_rate_deg_s"]["n"] == 3
+
+
+def test_a_draw_outside_the_loader_limits_is_a_failed_run(scenario):
+    # Each dispersed inertia is re-checked when applied: a nominal inertia on the edge of the triangle
+    # inequality (not reachable through the loader, which checks the corners of the bounds) fails some draws.
+    row = mc.run_one(scenario, 0)
+    assert row["completed"] and row["error"] is None
+    bad = type(scenario)(
+        **{
+            **scenario.__dict__,
+            "spacecraft": type(scenario.spacecraft)(
+                mass_kg=3.6, inertia_B=np.diag([0.003, 0.005, 0.008]), parasitic_dipole_B=np.zeros(3)
+            ),
+        }
+    )  # on the triangle-inequality edge: a +5 % third moment breaks it
+    rows = [mc.run_one(bad, i) for i in range(6)]
+    failed = [r for r in rows if not r["completed"]]
+    assert failed and all("montecarlo.inertia_fraction" in r["error"] for r in failed)
+
+
+def test_killed_campaign_resumes_with_nothing_lost_or_repeated(scenario_file, scenario, tmp_path):
+    out = tmp_path / "killed"
+    runs = 40
+    exe = shutil.which("adcs-opt")
+    cmd = [exe] if exe else [sys.executable, "-m", "adcs_opt.cli"]
+    cmd += ["montecarlo", str(scenario_file), "--runs", str(runs)]
+    cmd += ["--duration", str(DURATION_S), "--workers", "2", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while len(mc.completed_indices(out)) < 3:
+            assert proc.poll() is None, "the campaign ended before it could be killed"
+            assert time.monotonic() < deadline, "no runs finished within 120 s"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the process and its dask workers
+        proc.wait()
+    done_at_kill = mc.completed_indices(out)
+    assert 3 <= len(done_at_kill) < runs
+    assert not (out / mc.SUMMARY_FILE).exists()
+    with pytest.raises(ScenarioError, match="--resume"):
+        mc.run_campaign(scenario, runs, out, workers=1, source_text=scenario_file.read_text(), duration_s=DURATION_S)
+    # Resume (in-process, serial): only the missing runs execute.
+    result = mc.run_campaign(
+        load_scenario(scenario_file),
+        runs,
+        out,
+        workers=1,
+        resume=True,
+        source_text=scenario_file.read_text(),
+        duration_s=DURATION_S,
+    )
+    frame = result.frame
+    assert list(frame["run"]) == list(range(runs))  # every run exactly once
+    assert frame["completed"].all()
+    assert set(frame.loc[frame["session"] == 0, "run"]) == done_at_kill
+    assert not list((out / mc.RUNS_DATASET).glob(".*"))  # no temporary file left
+    assert result.summary["sessions"] == 2 and result.summary["runs"] == runs
+    # A resumed run is the run its index defines.
+    k = max(set(range(runs)) - done_at_kill)
+    row = mc.run_one(scenario, k)
+    assert frame.loc[k, "mean_estimation_error_deg"] == row["mean_estimation_error_deg"]
+    assert frame.loc[k, "seed"] == row["seed"]
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path):
+    for argv, word in [
+        (["--runs", "0"], "--runs"),
+        (["--runs", "2", "--workers", "0"], "--workers"),
+        (["--runs", "2", "--duration", "-5"], "--duration"),
+    ]:
+        assert main(["montecarlo", "orcasat", *argv, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and word in err[0]
