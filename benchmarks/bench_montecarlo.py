@@ -1,0 +1,138 @@
+"""Monte Carlo campaign speed: serial vs a 2-worker LocalCluster, same runs, same rows.
+
+The shipped ORCASat scenario (one orbit by default) with the dispersion table of the README's
+"Monte Carlo campaigns" section appended (initial rates and attitude, inertia, gyro turn-on bias,
+magnetometer bias, per-run noise seeds), run as a campaign twice: in-process (``workers=1``) and on a
+``distributed.LocalCluster`` of ``--workers`` single-threaded processes. Prints, side by side, the
+aggregate real-time factor of each (total simulated time over the campaign's wall time, cluster
+start-up included), their ratio, the split of a run's wall time between the engine and the rest
+(build, summary), the peak resident memory of the campaign (the process tree: this process and its
+dask workers, sampled every 0.1 s), and checks that both executions give identical rows.
+
+    python benchmarks/bench_montecarlo.py [--runs 32] [--duration S] [--workers 2] [--batch-size 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import threading
+from pathlib import Path
+
+import psutil
+
+from adcs_opt.scenario import load_scenario, scenario_text
+from adcs_opt.sim import montecarlo as mc
+
+DISPERSIONS = """
+[montecarlo]
+seed = 2026
+
+[montecarlo.initial_rate_deg_s]
+distribution = "normal"
+sigma = 2.0
+
+[montecarlo.initial_attitude_deg]
+distribution = "truncated_normal"
+sigma = 10.0
+bounds = [-30.0, 30.0]
+
+[montecarlo.inertia_fraction]
+distribution = "uniform"
+bounds = [-0.05, 0.05]
+
+[montecarlo.magnetometer_bias_nT]
+distribution = "normal"
+sigma = 200.0
+
+[montecarlo.gyro_bias_deg_s]
+distribution = "normal"
+sigma = 0.1
+"""
+
+
+class PeakRSS:
+    """Peak resident set size [bytes] of this process and all its descendants, sampled in a thread."""
+
+    def __init__(self, period_s: float = 0.1):
+        self.period_s, self.peak_tree, self.peak_one = period_s, 0, 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+
+    def _sample(self) -> None:
+        me = psutil.Process()
+        while not self._stop.is_set():
+            rss = []
+            for p in [me, *me.children(recursive=True)]:
+                try:
+                    rss.append(p.memory_info().rss)
+                except psutil.Error:  # a process that ended between listing and sampling
+                    pass
+            self.peak_tree = max(self.peak_tree, sum(rss))
+            self.peak_one = max(self.peak_one, max(rss, default=0))
+            self._stop.wait(self.period_s)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=32)
+    ap.add_argument("--duration", type=float, default=None, help="simulated time per run [s] (default: one orbit)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--batch-size", type=int, default=1, help="runs per dask task")
+    args = ap.parse_args()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "orcasat_mc.toml"
+        path.write_text(scenario_text("orcasat") + DISPERSIONS, encoding="utf-8")
+        scenario = load_scenario(path)
+        mc.warm_up(scenario)  # compile (or load from the cache) the nominal Functions outside both timings
+        results = {}
+        for label, workers in (("serial", 1), (f"LocalCluster({args.workers})", args.workers)):
+            with PeakRSS() as mem:
+                res = mc.run_campaign(
+                    scenario,
+                    args.runs,
+                    Path(tmp) / label,
+                    workers=workers,
+                    duration_s=args.duration,
+                    batch_size=args.batch_size,
+                )
+            results[label] = (res, mem)
+
+    dur = next(iter(results.values()))[0].frame["simulated_s"].iloc[0]
+    print(f"Monte Carlo, ORCASat + dispersions: {args.runs} runs of {dur:.0f} s, batch size {args.batch_size}")
+    print(f"{'execution':<18} {'wall [s]':>9} {'aggregate RTF':>14} {'failed':>7} {'peak RSS tree [MB]':>19}")
+    for label, (res, mem) in results.items():
+        s = res.summary
+        print(
+            f"{label:<18} {s['campaign_wall_time_s']:9.1f} {s['aggregate_real_time_factor']:13.0f}x "
+            f"{s['failed']:7d} {mem.peak_tree / 1e6:19.0f}"
+        )
+    (serial, _), (cluster, _) = results.values()
+    ratio = cluster.summary["aggregate_real_time_factor"] / serial.summary["aggregate_real_time_factor"]
+    print(f"ratio LocalCluster / serial: {ratio:.2f}")
+    f = serial.frame
+    engine, total = f["wall_time_s"].mean(), f["run_wall_time_s"].mean()
+    print(
+        f"per run (serial): {total:.3f} s, of which engine {engine:.3f} s ({engine / total:.0%}) and "
+        f"build + summary {total - engine:.3f} s; LocalCluster overhead (start-up, warm-up, idle workers) "
+        f"{cluster.summary['campaign_wall_time_s'] - cluster.frame['run_wall_time_s'].sum() / args.workers:.1f} s"
+    )
+    drop = [c for c in mc.TIMING_COLUMNS if c in f]
+    same = serial.frame.drop(columns=drop).equals(cluster.frame.drop(columns=drop))
+    print(f"identical rows serial vs LocalCluster: {same}")
+    m = serial.summary["metrics"].get("mean_estimation_error_deg")
+    if m:
+        print(f"mean estimation error over the runs: mean {m['mean']:.3f} deg, std {m['std']:.3f}, p95 {m['p95']:.3f}")
+
+
+if __name__ == "__main__":
+    main()
