@@ -17,11 +17,21 @@ from adcs_opt.errors import AdcsOptError
 from adcs_opt.scenario import ScenarioError, list_scenarios, load_scenario, scenario_text
 from adcs_opt.scenario.loader import check_run_span
 
+CACHE_HELP = """\
+compiled code:
+  simulate compiles the model to native code with the C compiler ($CC, else gcc or cc) and caches
+  the libraries in $ADCS_OPT_CACHE/compiled (default ~/.cache/adcs_opt/compiled). Each entry is
+  checked against its SHA-256 before loading and rebuilt if damaged; the least recently used entries
+  are removed when the folder exceeds $ADCS_OPT_CACHE_MAX_MB (default 500). To clear the cache,
+  delete that folder (rm -rf ~/.cache/adcs_opt/compiled); --no-compile skips native code."""
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="adcs-opt",
         description="Design, simulate and optimise a CubeSat attitude determination and control system.",
+        epilog=CACHE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

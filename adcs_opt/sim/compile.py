@@ -3,6 +3,16 @@
 The generated C is the same code the OBC export uses; here it is built as a shared library and
 loaded back with ``casadi.external``. The cache key is a hash of the Function's serialisation, so a
 changed model is recompiled and an unchanged one is loaded in milliseconds.
+
+The cache (``$ADCS_OPT_CACHE/compiled``, default ``~/.cache/adcs_opt/compiled``; delete the folder to
+clear it) holds one ``<name>_<key>.so`` per Function and beside it ``<name>_<key>.sha256`` with the
+library's size and SHA-256. An entry is checked against that file before it is loaded, so a truncated,
+emptied or overwritten library is never handed to the dynamic loader (a library cut in half crashes a
+process with a bus error): it is deleted and rebuilt, with a :class:`CompileCacheWarning`. Loading an
+entry marks it used; when the folder grows past ``$ADCS_OPT_CACHE_MAX_MB`` (default
+:data:`DEFAULT_CACHE_MAX_MB`) the least recently used entries are removed. When no C compiler works,
+:func:`native_or_vm` warns (:class:`CompilerWarning`, once per compiler and error) and runs the
+Function in CasADi's virtual machine.
 """
 
 from __future__ import annotations
@@ -13,22 +23,155 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
+import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+#: Environment variable naming the cache root (the libraries go to ``<root>/compiled``).
+CACHE_ENV = "ADCS_OPT_CACHE"
+#: Environment variable capping the size of the compiled-code folder [MB].
+CACHE_MAX_ENV = "ADCS_OPT_CACHE_MAX_MB"
+DEFAULT_CACHE_MAX_MB = 500.0
+#: Temporary files of an interrupted build older than this are removed by the eviction [s].
+STALE_TEMP_S = 3600.0
+
 
 class CompilationError(RuntimeError):
-    """The C compiler is missing or failed on generated code."""
+    """The C compiler is missing or failed on generated code, or a built library does not load."""
+
+
+class CompileCacheWarning(UserWarning):
+    """A cache entry was invalid (deleted and rebuilt), or the cache settings are unusable."""
+
+
+class CompilerWarning(UserWarning):
+    """Native compilation is unavailable: the Function runs in CasADi's virtual machine instead."""
 
 
 def cache_dir() -> Path:
-    """Directory of compiled Functions (``$ADCS_OPT_CACHE`` or ``~/.cache/adcs_opt``)."""
-    root = os.environ.get("ADCS_OPT_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "adcs_opt")
+    """Directory of compiled Functions (``$ADCS_OPT_CACHE/compiled`` or ``~/.cache/adcs_opt/compiled``)."""
+    root = os.environ.get(CACHE_ENV) or os.path.join(os.path.expanduser("~"), ".cache", "adcs_opt")
     path = Path(root) / "compiled"
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def cache_limit_bytes() -> int:
+    """Size cap of the compiled-code folder: ``$ADCS_OPT_CACHE_MAX_MB`` (default 500 MB) in bytes.
+
+    An unusable value (not a positive number) warns and falls back to the default.
+    """
+    text = os.environ.get(CACHE_MAX_ENV, "").strip()
+    mb = DEFAULT_CACHE_MAX_MB
+    if text:
+        try:
+            mb = float(text)
+            if not (mb > 0 and mb < 1e9):
+                raise ValueError
+        except ValueError:
+            warnings.warn(
+                f"{CACHE_MAX_ENV}={text!r} is not a positive number of megabytes; using {DEFAULT_CACHE_MAX_MB:g}",
+                CompileCacheWarning,
+                stacklevel=2,
+            )
+            mb = DEFAULT_CACHE_MAX_MB
+    return int(mb * 1e6)
+
+
+def _checksum_path(so: Path) -> Path:
+    return so.with_suffix(".sha256")
+
+
+def _digest(data: bytes) -> str:
+    return f"{len(data)} {hashlib.sha256(data).hexdigest()}\n"
+
+
+def entry_problem(so: Path) -> str | None:
+    """Why the cache entry ``so`` must not be loaded (None: it matches its recorded size and SHA-256)."""
+    sidecar = _checksum_path(so)
+    try:
+        recorded = sidecar.read_text(encoding="ascii").split()
+    except FileNotFoundError:
+        return "no checksum file beside it"
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"unreadable checksum file ({exc})"
+    if len(recorded) != 2 or not recorded[0].isdigit():
+        return "malformed checksum file"
+    try:
+        size = so.stat().st_size
+    except FileNotFoundError:
+        return "the library is missing"
+    if size != int(recorded[0]):
+        return f"size {size} bytes, {recorded[0]} recorded (truncated or overwritten)"
+    try:
+        data = so.read_bytes()
+    except OSError as exc:
+        return f"unreadable library ({exc})"
+    if hashlib.sha256(data).hexdigest() != recorded[1]:
+        return "SHA-256 differs from the recorded one (corrupted)"
+    return None
+
+
+def _remove_entry(so: Path) -> None:
+    for path in (so, _checksum_path(so)):
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def evict(directory: Path | None = None, *, keep: Path | None = None, limit_bytes: int | None = None) -> list[Path]:
+    """Remove least recently used entries until the folder is under ``limit_bytes``; return them.
+
+    "Used" is the library's modification time, refreshed each time an entry is loaded. ``keep`` (the
+    entry just built or loaded) is never removed, even if it alone exceeds the cap. Temporary files
+    left by interrupted builds are removed once older than :data:`STALE_TEMP_S`.
+    """
+    directory = cache_dir() if directory is None else directory
+    limit = cache_limit_bytes() if limit_bytes is None else limit_bytes
+    now = time.time()
+    entries, total = [], 0
+    for path in directory.iterdir():
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            continue
+        if path.name.endswith(".tmp"):
+            if now - st.st_mtime > STALE_TEMP_S:
+                path.unlink(missing_ok=True)
+            continue
+        total += st.st_size
+        if path.suffix == ".so":
+            sidecar = _checksum_path(path)
+            entries.append((st.st_mtime, st.st_size + (sidecar.stat().st_size if sidecar.exists() else 0), path))
+    removed = []
+    for _, size, so in sorted(entries):
+        if total <= limit:
+            break
+        if keep is not None and so == keep:
+            continue
+        _remove_entry(so)
+        total -= size
+        removed.append(so)
+    return removed
 
 
 def compiler() -> str | None:
@@ -39,26 +182,51 @@ def compiler() -> str | None:
     return None
 
 
+def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str) -> bytes:
+    """The shared library of ``fn`` built by ``cc`` (its bytes)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(cname, {"with_header": False})
+        gen.add(fn)
+        gen.generate(tmp + os.sep)
+        out = Path(tmp) / "out.so"
+        cmd = [cc, opt_level, "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(out), "-lm"]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+        except OSError as exc:
+            raise CompilationError(f"the C compiler {cc} could not be started: {exc.strerror}") from None
+        if proc.returncode != 0 or not out.exists():
+            # Temporary paths and generated file names removed: the same fault reads the same for every Function.
+            detail = proc.stderr.replace(tmp + os.sep, "").replace(cname, "<generated C>").strip()
+            first = detail.splitlines()[0][:300] if detail else "no message"
+            raise CompilationError(f"the C compiler {cc} failed (exit status {proc.returncode}: {first})")
+        return out.read_bytes()
+
+
 def _shared_library(fn: ca.Function, opt_level: str) -> Path:
-    """Generate C for ``fn``, compile it to a shared library (cached), return its path."""
+    """Generate C for ``fn``, compile it to a shared library (cached and checked), return its path."""
     cc = compiler()
     if cc is None:
         raise CompilationError("no C compiler found (set CC or install gcc); use compile=False to run in CasADi's VM")
     key = hashlib.sha256(fn.serialize().encode() + opt_level.encode()).hexdigest()[:20]
-    so = cache_dir() / f"{fn.name()}_{key}.so"
-    if not so.exists():
-        with tempfile.TemporaryDirectory() as tmp:
-            cname = f"{fn.name()}_{key}.c"
-            gen = ca.CodeGenerator(cname, {"with_header": False})
-            gen.add(fn)
-            gen.generate(tmp + os.sep)
-            tmp_so = Path(tmp) / "out.so"
-            cmd = [cc, opt_level, "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(tmp_so), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise CompilationError(f"compiling {fn.name()} failed: {proc.stderr[-2000:]}")
-            # Atomic move: concurrent runs never load a half-written library.
-            os.replace(tmp_so, so)
+    directory = cache_dir()
+    so = directory / f"{fn.name()}_{key}.so"
+    if so.exists() or _checksum_path(so).exists():
+        problem = entry_problem(so)
+        if problem is None:
+            os.utime(so)  # most recently used
+            return so
+        warnings.warn(
+            f"compiled-code cache entry {so} is invalid ({problem}); deleting and rebuilding it",
+            CompileCacheWarning,
+            stacklevel=3,
+        )
+        _remove_entry(so)
+    data = _compile(fn, cc, opt_level, f"{fn.name()}_{key}.c")
+    # Checksum first, then the library, each renamed into place: a concurrent run never loads a
+    # half-written library, and one that finds the library finds its checksum.
+    _atomic_write(_checksum_path(so), _digest(data).encode("ascii"))
+    _atomic_write(so, data)
+    evict(directory, keep=so)
     return so
 
 
@@ -69,7 +237,11 @@ def compile_function(fn: ca.Function, *, opt_level: str = "-O2") -> ca.Function:
     :class:`NativeFunction`, which avoids CasADi's per-call conversion of numpy arrays.
     Raises :class:`CompilationError` when no C compiler is available or compilation fails.
     """
-    return ca.external(fn.name(), str(_shared_library(fn, opt_level)))
+    path = _shared_library(fn, opt_level)
+    try:
+        return ca.external(fn.name(), str(path))
+    except RuntimeError as exc:
+        raise CompilationError(f"loading {path} failed: {exc}") from None
 
 
 class NativeFunction:
@@ -83,7 +255,11 @@ class NativeFunction:
     def __init__(self, fn: ca.Function, *, opt_level: str = "-O2"):
         self.function = fn
         self.name = fn.name()
-        self._lib = ctypes.CDLL(str(_shared_library(fn, opt_level)))
+        path = _shared_library(fn, opt_level)
+        try:
+            self._lib = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise CompilationError(f"loading {path} failed: {exc}") from None
         entry = getattr(self._lib, self.name)
         entry.restype = ctypes.c_int
         work = getattr(self._lib, f"{self.name}_work")
@@ -164,10 +340,19 @@ class VMFunction:
 
 
 def native_or_vm(fn: ca.Function, use_native: bool = True) -> NativeFunction | VMFunction:
-    """:class:`NativeFunction` of ``fn`` when ``use_native`` and a C compiler works, else :class:`VMFunction`."""
+    """:class:`NativeFunction` of ``fn`` when ``use_native`` and a C compiler works, else :class:`VMFunction`.
+
+    Falling back warns with a :class:`CompilerWarning` naming the compiler and its error; the message
+    is the same for every Function, so Python's warning filter shows it once per process.
+    """
     if use_native:
         try:
             return NativeFunction(fn)
-        except CompilationError:
-            pass
+        except CompilationError as exc:
+            warnings.warn(
+                f"native code unavailable, running in CasADi's virtual machine (slower): {exc}. "
+                "Set CC to a working C compiler, or use --no-compile to choose the virtual machine.",
+                CompilerWarning,
+                stacklevel=1,  # one location: the warning registry shows it once, whoever calls
+            )
     return VMFunction(fn)

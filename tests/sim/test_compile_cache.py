@@ -1,0 +1,159 @@
+"""The compiled-code cache heals itself (issue 14, "Compile cache"): a damaged entry is detected by its
+checksum before the dynamic loader sees it, deleted, rebuilt and warned about; a broken compiler warns
+once and falls back to CasADi's VM; the folder has a size cap with least-recently-used eviction."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+import warnings
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from adcs_opt.sim import compile as cc
+
+SCRIPT = textwrap.dedent(
+    """
+    import sys, warnings
+    import casadi as ca
+    from adcs_opt.sim.compile import NativeFunction
+    warnings.simplefilter("default")
+    x = ca.SX.sym("x", 3)
+    f = ca.Function(sys.argv[1], [x], [ca.vertcat(ca.sin(x[0]), x[1] * x[2], ca.sumsqr(x))])
+    print(NativeFunction(f)([0.5, 2.0, 3.0]).tolist())
+    """
+)
+
+
+def _run(name, cache, **env):
+    return subprocess.run(
+        [sys.executable, "-c", SCRIPT, name],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "ADCS_OPT_CACHE": str(cache), **env},
+        timeout=120,
+    )
+
+
+def _corrupt(so, how):
+    data = so.read_bytes()
+    if how == "truncated to half":  # was a bus error (exit 135) on the next run
+        so.write_bytes(data[: len(data) // 2])
+    elif how == "emptied":
+        so.write_bytes(b"")
+    elif how == "random bytes":
+        so.write_bytes(np.random.default_rng(0).bytes(len(data)))
+    elif how == "one byte flipped":
+        i = len(data) // 3
+        so.write_bytes(data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :])
+    elif how == "checksum file removed":
+        so.with_suffix(".sha256").unlink()
+
+
+@pytest.mark.skipif(cc.compiler() is None, reason="no C compiler")
+def test_damaged_entries_are_deleted_rebuilt_and_warned_about(tmp_path):
+    name = f"cache_probe_{uuid.uuid4().hex[:8]}"
+    first = _run(name, tmp_path)
+    assert first.returncode == 0, first.stderr
+    expected = first.stdout
+    (so,) = (tmp_path / "compiled").glob(f"{name}_*.so")
+    assert cc.entry_problem(so) is None
+    for how in ("truncated to half", "emptied", "random bytes", "one byte flipped", "checksum file removed"):
+        _corrupt(so, how)
+        assert cc.entry_problem(so) is not None, how
+        again = _run(name, tmp_path)
+        assert again.returncode == 0, (how, again.returncode, again.stderr[-2000:])
+        assert again.stdout == expected, how
+        assert "CompileCacheWarning" in again.stderr and "deleting and rebuilding" in again.stderr, how
+        assert cc.entry_problem(so) is None, how  # rebuilt and valid again
+    quiet = _run(name, tmp_path)
+    assert quiet.returncode == 0 and "Warning" not in quiet.stderr
+
+
+def _fn(name):
+    x = ca.SX.sym("x", 2)
+    return ca.Function(name, [x], [2 * x])
+
+
+def test_a_failing_compiler_warns_once_naming_it_and_falls_back(tmp_path, monkeypatch):
+    monkeypatch.setenv("ADCS_OPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "/bin/false")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        fns = [cc.native_or_vm(_fn(f"fallback_{i}_{uuid.uuid4().hex[:6]}")) for i in range(3)]
+    assert all(isinstance(f, cc.VMFunction) for f in fns)
+    np.testing.assert_allclose(fns[0]([1.0, 2.0]), [2.0, 4.0])
+    msgs = [str(w.message) for w in caught if issubclass(w.category, cc.CompilerWarning)]
+    assert len(msgs) == 1, msgs
+    assert "/bin/false" in msgs[0] and "exit status 1" in msgs[0] and "virtual machine" in msgs[0]
+    assert not list((tmp_path / "compiled").glob("*.so"))
+
+
+def test_no_compiler_warns_too(tmp_path, monkeypatch):
+    monkeypatch.setenv("ADCS_OPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(cc, "compiler", lambda: None)
+    with pytest.warns(cc.CompilerWarning, match="no C compiler found"):
+        assert isinstance(cc.native_or_vm(_fn("no_cc")), cc.VMFunction)
+
+
+def test_no_warning_when_the_vm_is_asked_for(recwarn):
+    cc.native_or_vm(_fn("asked_vm"), use_native=False)
+    assert not [w for w in recwarn if issubclass(w.category, cc.CompilerWarning)]
+
+
+def _entry(directory, name, size, age_s):
+    so = directory / f"{name}.so"
+    so.write_bytes(b"\0" * size)
+    so.with_suffix(".sha256").write_text(f"{size} {'0' * 64}\n")
+    t = time.time() - age_s
+    os.utime(so, (t, t))
+    return so
+
+
+def test_eviction_removes_the_least_recently_used_entries_first(tmp_path):
+    old = _entry(tmp_path, "old", 4000, 300)
+    mid = _entry(tmp_path, "mid", 4000, 200)
+    new = _entry(tmp_path, "new", 4000, 100)
+    stale = tmp_path / ".x.so.123.tmp"
+    stale.write_bytes(b"\0" * 10)
+    os.utime(stale, (time.time() - 2 * cc.STALE_TEMP_S,) * 2)
+    removed = cc.evict(tmp_path, limit_bytes=9000)
+    assert removed == [old] and not old.exists() and not old.with_suffix(".sha256").exists()
+    assert mid.exists() and new.exists() and not stale.exists()
+    # The entry in use is kept even when it alone exceeds the cap.
+    assert cc.evict(tmp_path, keep=mid, limit_bytes=1) == [new] and mid.exists()
+
+
+@pytest.mark.skipif(cc.compiler() is None, reason="no C compiler")
+def test_loading_an_entry_marks_it_used(tmp_path, monkeypatch):
+    monkeypatch.setenv("ADCS_OPT_CACHE", str(tmp_path))
+    fn = _fn(f"lru_{uuid.uuid4().hex[:6]}")
+    so = cc._shared_library(fn, "-O0")
+    os.utime(so, (1e9, 1e9))
+    assert cc._shared_library(fn, "-O0") == so and so.stat().st_mtime > time.time() - 60
+
+
+def test_cache_cap_from_the_environment(monkeypatch):
+    monkeypatch.setenv(cc.CACHE_MAX_ENV, "50")
+    assert cc.cache_limit_bytes() == 50_000_000
+    monkeypatch.setenv(cc.CACHE_MAX_ENV, "lots")
+    with pytest.warns(cc.CompileCacheWarning, match="ADCS_OPT_CACHE_MAX_MB"):
+        assert cc.cache_limit_bytes() == int(cc.DEFAULT_CACHE_MAX_MB * 1e6)
+    monkeypatch.delenv(cc.CACHE_MAX_ENV)
+    assert cc.cache_limit_bytes() == int(cc.DEFAULT_CACHE_MAX_MB * 1e6)
+
+
+def test_help_documents_the_cache_and_how_to_clear_it(capsys):
+    from adcs_opt.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "$ADCS_OPT_CACHE" in out and "rm -rf ~/.cache/adcs_opt/compiled" in out
+    assert f"$ADCS_OPT_CACHE_MAX_MB (default {cc.DEFAULT_CACHE_MAX_MB:g})" in out
