@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from adcs_opt import backend as bk
 from adcs_opt.estimation.qmethod import attitude_profile_matrix
-from adcs_opt.models.attitude import dcm_to_quat
+from adcs_opt.models.attitude import shepperd_quat
 
 _NEWTON_STEPS = 5
 
@@ -71,4 +71,4 @@ def foam(b_B, r_I, weights, *, newton_steps: int = _NEWTON_STEPS):
     r_I : (N, 3) reference unit vectors, ECI.
     weights : (N,) non-negative weights summing to 1 (e.g. :func:`~adcs_opt.estimation.weights_from_sigmas`).
     """
-    return dcm_to_quat(foam_dcm(b_B, r_I, weights, newton_steps=newton_steps))
+    return shepperd_quat(foam_dcm(b_B, r_I, weights, newton_steps=newton_steps))

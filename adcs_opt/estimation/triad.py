@@ -8,9 +8,8 @@ uses TRIAD with the sun (first) and magnetic field (second) vectors to initialis
 from __future__ import annotations
 
 from adcs_opt import backend as bk
-from adcs_opt.models.attitude import dcm_to_quat
-
-#: Floor on the norm of the cross products (vectors closer than ~1e-150 rad to parallel give no attitude).
+from adcs_opt.models.attitude import shepperd_quat
+from adcs_opt.models.checks import direction_pair_arg
 
 
 def _triad_frame(v1, v2):
@@ -37,11 +36,24 @@ def triad(b1_B, b2_B, r1_I, r2_I):
     Parameters
     ----------
     b1_B, b2_B : (3,) measured directions in body components (need not be unit); ``b1`` trusted most.
-    r1_I, r2_I : (3,) the same directions in ECI (reference model).
+    r1_I, r2_I : (3,) the same directions in I (reference model).
 
     Returns
     -------
-    (4,) quaternion such that ``A(q) r1_I`` is parallel to ``b1_B``. Parallel input pairs give no
-    attitude (the result is then arbitrary but finite).
+    (4,) quaternion such that ``A(q) r1_I`` is parallel to ``b1_B``.
+
+    Notes
+    -----
+    TRIAD takes four named vectors (body first, then reference), unlike the Wahba solvers
+    (:func:`~adcs_opt.estimation.q_method`, ``quest``, ``foam``: ``(N, 3)`` arrays and weights),
+    because it is defined for exactly two ordered pairs and has no weights: the order is the
+    weighting (the first pair is matched exactly).
+
+    On numpy input, zero or parallel vectors of either pair raise
+    :class:`~adcs_opt.models.checks.ModelInputError` (the attitude about the common direction is
+    undetermined). On CasADi symbols nothing is checked and such input gives an arbitrary finite
+    attitude (flight code flags it from the pair angle).
     """
-    return dcm_to_quat(triad_dcm(b1_B, b2_B, r1_I, r2_I))
+    b1_B, b2_B = direction_pair_arg("triad", ("b1_B", "b2_B"), b1_B, b2_B)
+    r1_I, r2_I = direction_pair_arg("triad", ("r1_I", "r2_I"), r1_I, r2_I)
+    return shepperd_quat(triad_dcm(b1_B, b2_B, r1_I, r2_I))

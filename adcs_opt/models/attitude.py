@@ -3,11 +3,17 @@
 Conventions in :mod:`adcs_opt.conventions`: scalar-last quaternions, ``A(q)`` maps inertial to body
 components, ``A(q (x) p) = A(q) A(p)``. References: Markley & Crassidis (2014), sections 2.7-2.9 and
 3.1 ("M&C" below); Shepperd (1978) for the DCM -> quaternion conversion.
+
+On numpy input the public functions check their arguments (:mod:`adcs_opt.models.checks`): a
+quaternion has 4 components along the first axis (``(4,)`` or a batch ``(4, N)``), a vector 3;
+:func:`quat_to_dcm` needs a unit quaternion, :func:`dcm_to_quat` a rotation matrix,
+:func:`quat_inv` / :func:`quat_normalize` a non-zero one. CasADi symbols pass unchecked.
 """
 
 from __future__ import annotations
 
 from adcs_opt import backend as bk
+from adcs_opt.models.checks import quaternion_arg, rotation_matrix_arg, vector_arg
 
 
 def quat_mul(q, p):
@@ -15,6 +21,8 @@ def quat_mul(q, p):
 
     ``q (x) p = [q4 p + p4 q - q x p ; q4 p4 - q . p]`` (vector parts ``q``, ``p``).
     """
+    q = quaternion_arg("quat_mul", "q", q)
+    p = quaternion_arg("quat_mul", "p", p)
     qv, pv = bk.vec(q[0], q[1], q[2]), bk.vec(p[0], p[1], p[2])
     v = q[3] * pv + p[3] * qv - bk.cross(qv, pv)
     return bk.vec(v[0], v[1], v[2], q[3] * p[3] - bk.dot(qv, pv))
@@ -25,26 +33,32 @@ def quat_mul_hamilton(q, p):
 
     Hamilton's ordering: ``A(q (.) p) = A(p) A(q)`` and ``q (.) p = p (x) q`` (M&C eq. 2.85).
     """
+    q = quaternion_arg("quat_mul_hamilton", "q", q)
+    p = quaternion_arg("quat_mul_hamilton", "p", p)
     return quat_mul(p, q)
 
 
 def quat_conj(q):
     """Conjugate ``q* = [-q1:3, q4]`` (seed eq. 6); the inverse of a unit quaternion."""
+    q = quaternion_arg("quat_conj", "q", q)
     return bk.vec(-q[0], -q[1], -q[2], q[3])
 
 
 def quat_inv(q):
     """Inverse ``q^-1 = q* / |q|^2`` (seed eq. 7, with the squared norm of M&C eq. 2.89)."""
+    q = quaternion_arg("quat_inv", "q", q, nonzero=True)
     return quat_conj(q) / bk.dot(q, q)
 
 
 def quat_normalize(q):
     """``q / |q|`` (brute-force normalisation, seed eq. 45)."""
+    q = quaternion_arg("quat_normalize", "q", q, nonzero=True)
     return q / bk.norm(q)
 
 
 def quat_canonical(q):
     """Sign-fixed quaternion with ``q4 >= 0`` (``q`` and ``-q`` are the same attitude)."""
+    q = quaternion_arg("quat_canonical", "q", q)
     s = bk.where(q[3] < 0, -1.0, 1.0)
     return q * s
 
@@ -93,6 +107,8 @@ def quat_kinematics(q_BI, omega_BI_B):
     q_BI : (4,) unit quaternion, scalar last.
     omega_BI_B : (3,) angular rate of B relative to I in B components [rad/s].
     """
+    q_BI = quaternion_arg("quat_kinematics", "q_BI", q_BI)
+    omega_BI_B = vector_arg("quat_kinematics", "omega_BI_B", omega_BI_B, 3)
     w = omega_BI_B
     q = q_BI
     # Expanded 1/2 Xi(q) w: avoids building the matrix (fewer operations in generated code).
@@ -108,8 +124,11 @@ def quat_to_dcm(q):
     """Attitude matrix ``A(q) = (q4^2 - |q1:3|^2) I - 2 q4 [q1:3 x] + 2 q1:3 q1:3^T`` (M&C eq. 2.125).
 
     Maps components from the reference frame to the body frame (``A_BI`` for ``q_BI``).
-    ``q`` need not be exactly unit: the result is then scaled by ``|q|^2``.
+    ``q`` is ``(4,)`` or a batch ``(4, N)`` (then ``(3, 3, N)``). On numpy input its norm must be
+    within 1e-4 of 1 (:class:`~adcs_opt.models.checks.ModelInputError` otherwise); the formula itself
+    scales the result by ``|q|^2`` (what a CasADi caller gets for a non-unit symbol).
     """
+    q = quaternion_arg("quat_to_dcm", "q", q, unit=True)
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return bk.mat(
         [
@@ -126,8 +145,15 @@ def dcm_to_quat(A):
     Robust at any rotation angle, 180 deg included: of the four candidate formulas the one with the
     largest pivot (``trace``, ``A11``, ``A22``, ``A33``) is used, so no division by a small number.
     Written with :func:`adcs_opt.backend.where` so that it is a single branch-free expression for
-    CasADi. Returns the quaternion with ``q4 >= 0``.
+    CasADi. Returns the quaternion with ``q4 >= 0``. On numpy input ``A`` must be a (3, 3) rotation
+    matrix (``|A A^T - I| <= 1e-4``, ``det A > 0``); :func:`shepperd_quat` is the unchecked kernel.
     """
+    return shepperd_quat(rotation_matrix_arg("dcm_to_quat", "A", A))
+
+
+def shepperd_quat(A):
+    """The branch-free kernel of :func:`dcm_to_quat`, without argument checks (for flight code, whose
+    intermediate matrices may be degenerate on invalid measurements and must not raise)."""
     tr = A[0, 0] + A[1, 1] + A[2, 2]
     # Candidate unnormalised quaternions (M&C eq. 2.135), each exact up to scale.
     c4 = bk.vec(A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0], 1 + tr)
@@ -163,6 +189,7 @@ def dcm_to_euler321(A):
     separable; the formula then returns ``phi = 0`` and puts the whole rotation in ``psi``, so the
     result still reproduces ``A`` through :func:`euler321_to_dcm`.
     """
+    A = rotation_matrix_arg("dcm_to_euler321", "A", A)
     s = bk.clip(-A[0, 2], -1.0, 1.0)
     theta = bk.arcsin(s)
     cth = bk.sqrt(A[0, 0] ** 2 + A[0, 1] ** 2)
@@ -175,6 +202,8 @@ def dcm_to_euler321(A):
 
 def attitude_error_quat(q, q_ref):
     """Error quaternion ``dq = q (x) q_ref^-1`` (seed eq. 80): rotation from the reference to ``q``."""
+    q = quaternion_arg("attitude_error_quat", "q", q)
+    q_ref = quaternion_arg("attitude_error_quat", "q_ref", q_ref)
     return quat_mul(q, quat_conj(q_ref))
 
 
@@ -184,6 +213,8 @@ def attitude_error_angle(q, q_ref):
     ``2 atan2(|dq1:3|, |dq4|)`` with ``dq = q (x) q_ref^-1``: insensitive to the sign of either
     quaternion and accurate at both small and large angles (unlike ``2 acos(dq4)``).
     """
+    q = quaternion_arg("attitude_error_angle", "q", q)
+    q_ref = quaternion_arg("attitude_error_angle", "q_ref", q_ref)
     dq = attitude_error_quat(q, q_ref)
     # sqrt(|v|^2 + 1e-36) instead of |v|: the derivative stays finite at zero error (1e-18 rad bias).
     v2 = dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2]
@@ -195,6 +226,7 @@ def rotation_vector_to_quat(phi_vec):
 
     Uses the series form near zero so it is smooth for CasADi differentiation.
     """
+    phi_vec = vector_arg("rotation_vector_to_quat", "phi_vec", phi_vec, 3)
     a2 = bk.dot(phi_vec, phi_vec)
     a = bk.sqrt(a2 + 1e-300)
     small = a2 < 1e-12

@@ -1,0 +1,100 @@
+"""Argument checks of the numeric entry points (numpy input only; CasADi symbols pass unchecked).
+
+A model function is one expression for numpy and CasADi (:mod:`adcs_opt.backend`); on a symbol there
+is nothing to check, and a branch on data would break the symbolic graph. On numpy input (lists,
+tuples and arrays), the public entry points check the **shape** (a vector is indexed by its first
+axis, so ``(n,)`` or a batch ``(n, N)``) and **degenerate values** (zero or non-unit quaternions,
+non-orthogonal matrices, parallel vectors, eccentricity out of range), raising :class:`ModelInputError`
+naming the function, the argument, what was given and what is allowed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
+
+#: Accepted deviation of a quaternion norm from 1 (4-digit hand-typed values pass) [-].
+UNIT_NORM_TOL = 1e-4
+#: Accepted deviation of ``A A^T`` from the identity for an attitude matrix [-].
+ORTHOGONALITY_TOL = 1e-4
+
+
+class ModelInputError(AdcsOptError):
+    """Bad argument to a model function: wrong shape or a degenerate value (the message says which)."""
+
+
+def numeric(*xs) -> bool:
+    """True when none of the arguments is a CasADi symbol (then checks apply)."""
+    return not bk.is_symbolic(*xs)
+
+
+def vector_arg(func: str, name: str, x, n: int):
+    """``x`` as a float array whose first axis has length ``n`` (``(n,)`` or ``(n, N)``); symbols unchanged."""
+    if bk.is_symbolic(x):
+        return x
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ModelInputError(f"{func}: {name} = {x!r} is not numeric; expected a length-{n} vector") from exc
+    if a.ndim == 0 or a.shape[0] != n:
+        raise ModelInputError(
+            f"{func}: {name} has shape {a.shape}; allowed: ({n},) or a batch ({n}, N) (components along the first axis)"
+        )
+    return a
+
+
+def quaternion_arg(func: str, name: str, q, *, unit: bool = False, nonzero: bool = False):
+    """A quaternion argument: shape ``(4,)`` / ``(4, N)``; with ``unit`` its norm within
+    :data:`UNIT_NORM_TOL` of 1, with ``nonzero`` a non-zero norm. NaN entries are not rejected."""
+    q = vector_arg(func, name, q, 4)
+    if bk.is_symbolic(q) or not (unit or nonzero):
+        return q
+    norm = np.sqrt(np.sum(q * q, axis=0))
+    if unit and np.any(np.abs(norm - 1.0) > UNIT_NORM_TOL):
+        bad = np.atleast_1d(norm)[np.abs(np.atleast_1d(norm) - 1.0) > UNIT_NORM_TOL][0]
+        raise ModelInputError(
+            f"{func}: {name} has norm {bad:.9g}; allowed: a unit quaternion (|q| within {UNIT_NORM_TOL:g} of 1, "
+            "scalar last); normalise it with quat_normalize"
+        )
+    if nonzero and np.any(norm == 0.0):
+        raise ModelInputError(f"{func}: {name} is the zero quaternion; allowed: a quaternion of non-zero norm")
+    return q
+
+
+def rotation_matrix_arg(func: str, name: str, A):
+    """A (3, 3) proper orthogonal matrix (``|A A^T - I| <=`` :data:`ORTHOGONALITY_TOL`, ``det A > 0``)."""
+    if bk.is_symbolic(A):
+        return A
+    M = np.asarray(A, dtype=float)
+    if M.shape[:2] != (3, 3):
+        raise ModelInputError(f"{func}: {name} has shape {M.shape}; allowed: (3, 3) or a batch (3, 3, N)")
+    Mb = M.reshape(3, 3, -1)
+    if np.all(np.isfinite(Mb)):
+        dev = np.max(np.abs(np.einsum("ijn,kjn->ikn", Mb, Mb) - np.eye(3)[:, :, None]))
+        det = np.linalg.det(np.moveaxis(Mb, -1, 0))
+        if dev > ORTHOGONALITY_TOL or np.any(det <= 0.0):
+            raise ModelInputError(
+                f"{func}: {name} is not a rotation matrix (max |A A^T - I| = {dev:.3g}, det = {np.min(det):.6g}); "
+                f"allowed: orthogonal within {ORTHOGONALITY_TOL:g} with det = +1"
+            )
+    return M
+
+
+def direction_pair_arg(func: str, names: tuple[str, str], v1, v2, *, min_sin: float = 1e-9):
+    """Two non-zero, non-parallel 3-vectors (``sin`` of their angle at least ``min_sin``)."""
+    a = vector_arg(func, names[0], v1, 3)
+    b = vector_arg(func, names[1], v2, 3)
+    if bk.is_symbolic(a, b):
+        return a, b
+    for n, v in zip(names, (a, b)):
+        if np.any(np.linalg.norm(v, axis=0) == 0.0):
+            raise ModelInputError(f"{func}: {n} is the zero vector; allowed: a non-zero direction")
+    s = np.linalg.norm(np.cross(a, b, axis=0), axis=0) / (np.linalg.norm(a, axis=0) * np.linalg.norm(b, axis=0))
+    if np.any(s < min_sin):
+        raise ModelInputError(
+            f"{func}: {names[0]} and {names[1]} are parallel (sin of the angle {np.min(s):.3g}); allowed: two "
+            f"directions at least asin({min_sin:g}) apart (the rotation about a common direction is undetermined)"
+        )
+    return a, b
