@@ -64,13 +64,35 @@ class KeplerElements:
                 raise OrbitError(f"KeplerElements.{name} = {v!r}: must be finite")
         if not np.all(np.asarray(self.e) >= 0.0) or not np.all(np.asarray(self.e) < 1.0):
             raise OrbitError(f"KeplerElements.e = {self.e!r}: allowed 0 <= e < 1 (closed orbits)")
+        if not np.all(np.asarray(self.a_m) > 0.0):
+            raise OrbitError(f"KeplerElements.a_m = {self.a_m!r}: allowed a > 0 [m]")
+        if not np.all(np.asarray(self.i_rad) >= 0.0) or not np.all(np.asarray(self.i_rad) <= math.pi):
+            raise OrbitError(f"KeplerElements.i_rad = {self.i_rad!r}: allowed 0 <= i <= pi")
+
+    def check_above_surface(self) -> KeplerElements:
+        """Raise :class:`OrbitError` unless the perigee radius ``a (1 - e)`` exceeds the Earth radius
+        (a spacecraft orbit; the elements alone also describe, e.g., Vallado's example 2-5)."""
         if not np.all(np.asarray(self.a_m) * (1.0 - np.asarray(self.e)) > R_EARTH_M):
             raise OrbitError(
                 f"KeplerElements.a_m = {self.a_m!r} with e = {self.e!r}: the perigee radius "
                 f"a (1 - e) must exceed the Earth radius {R_EARTH_M} m"
             )
-        if not np.all(np.asarray(self.i_rad) >= 0.0) or not np.all(np.asarray(self.i_rad) <= math.pi):
-            raise OrbitError(f"KeplerElements.i_rad = {self.i_rad!r}: allowed 0 <= i <= pi")
+        return self
+
+    @property
+    def p_m(self):
+        """Semi-latus rectum ``p = a (1 - e^2)`` [m]."""
+        return self.a_m * (1.0 - np.asarray(self.e) ** 2)
+
+    @property
+    def true_anomaly_rad(self):
+        """True anomaly ``nu`` [rad] in ``[0, 2 pi)``, from the mean anomaly through Kepler's equation."""
+        return np.mod(mean_to_true_anomaly(self.mean_anomaly_rad, self.e), 2.0 * math.pi)
+
+    @property
+    def argument_of_latitude_rad(self):
+        """Argument of latitude ``u = argp + nu`` [rad] in ``[0, 2 pi)``."""
+        return np.mod(self.argp_rad + self.true_anomaly_rad, 2.0 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -86,7 +108,8 @@ class StateVector:
 
 @dataclass(frozen=True)
 class OrbitTrajectory:
-    """Sampled trajectory: times ``t_s`` (N,) [s], ``r_I`` (3, N) [m], ``v_I`` (3, N) [m/s] in ECI."""
+    """Sampled trajectory: times ``t_s`` (N,) [s], ``r_I`` (3, N) [m], ``v_I`` (3, N) [m/s] in ECI
+    (a scalar time and (3,) vectors for one instant)."""
 
     t_s: np.ndarray
     r_I: np.ndarray
@@ -129,21 +152,85 @@ def solve_kepler(M, e, *, iterations: int = KEPLER_ITERATIONS):
     return E + two_pi * k
 
 
-# ----------------------------------------------------------------------------- elements <-> state
-def kepler_to_eci(a_m, e, i_rad, raan_rad, argp_rad, mean_anomaly_rad, *, mu=MU_EARTH_M3_S2) -> StateVector:
-    """ECI position [m] and velocity [m/s] from classical elements (Vallado alg. 10, via ``E``).
+def mean_to_true_anomaly(M, e):
+    """True anomaly ``nu = 2 atan2(sqrt(1+e) sin(E/2), sqrt(1-e) cos(E/2))`` [rad] (Vallado alg. 2 and eq. 2-14).
 
-    Perifocal ``r = a (cos E - e, sqrt(1-e^2) sin E)``, ``v = sqrt(mu a)/r (-sin E, sqrt(1-e^2) cos E)``,
-    rotated by ``R3(-raan) R1(-i) R3(-argp)`` (unit vectors P, Q of Curtis eq. 4.49). numpy (scalars or
-    (N,) arrays -> (3,) or (3, N)) and CasADi.
+    Continuous in ``M`` (no wrap): ``nu - M`` is periodic. numpy and CasADi.
     """
-    E = solve_kepler(mean_anomaly_rad, e)
-    sE, cE = bk.sin(E), bk.cos(E)
-    b = bk.sqrt(1.0 - e * e)
-    x, y = a_m * (cE - e), a_m * b * sE
-    r = a_m * (1.0 - e * cE)
-    k = bk.sqrt(mu * a_m) / r
-    vx, vy = -k * sE, k * b * cE
+    E = solve_kepler(M, e)
+    return 2.0 * bk.arctan2(bk.sqrt(1.0 + e) * bk.sin(0.5 * E), bk.sqrt(1.0 - e) * bk.cos(0.5 * E))
+
+
+def true_to_mean_anomaly(nu, e):
+    """Mean anomaly ``M = E - e sin E``, ``E = 2 atan2(sqrt(1-e) sin(nu/2), sqrt(1+e) cos(nu/2))`` [rad]
+    (Vallado alg. 5 for the ellipse). numpy and CasADi."""
+    E = 2.0 * bk.arctan2(bk.sqrt(1.0 - e) * bk.sin(0.5 * nu), bk.sqrt(1.0 + e) * bk.cos(0.5 * nu))
+    return E - e * bk.sin(E)
+
+
+# ----------------------------------------------------------------------------- elements <-> state
+def _check_elements(a_m, p_m, e, mean_anomaly_rad, true_anomaly_rad, **angles):
+    missing = [k for k, v in dict(e=e, **angles).items() if v is None]
+    if missing:
+        raise OrbitError(f"kepler_to_eci: missing {', '.join(missing)}")
+    if (a_m is None) == (p_m is None):
+        raise OrbitError("kepler_to_eci: give exactly one of a_m (semi-major axis) and p_m (semi-latus rectum) [m]")
+    if (mean_anomaly_rad is None) == (true_anomaly_rad is None):
+        raise OrbitError("kepler_to_eci: give exactly one of mean_anomaly_rad and true_anomaly_rad [rad]")
+    if bk.is_symbolic(a_m, p_m, e):
+        return
+    size = a_m if a_m is not None else p_m
+    name = "a_m" if a_m is not None else "p_m"
+    ev, sv = np.asarray(e, dtype=float), np.asarray(size, dtype=float)
+    if not (np.all(np.isfinite(ev)) and np.all(ev >= 0.0) and np.all(ev < 1.0)):
+        raise OrbitError(f"kepler_to_eci: e = {e!r}; allowed: 0 <= e < 1 (closed orbits)")
+    if not (np.all(np.isfinite(sv)) and np.all(sv > 0.0)):
+        raise OrbitError(f"kepler_to_eci: {name} = {size!r}; allowed: a finite length > 0 [m]")
+
+
+def kepler_to_eci(
+    a_m=None,
+    e=None,
+    i_rad=None,
+    raan_rad=None,
+    argp_rad=None,
+    mean_anomaly_rad=None,
+    *,
+    true_anomaly_rad=None,
+    p_m=None,
+    mu=MU_EARTH_M3_S2,
+) -> StateVector:
+    """ECI position [m] and velocity [m/s] from classical elements (Vallado alg. 10).
+
+    The size is the semi-major axis ``a_m`` or the semi-latus rectum ``p_m`` [m]; the position on
+    the orbit the mean anomaly ``mean_anomaly_rad`` or the true anomaly ``true_anomaly_rad`` [rad]
+    (exactly one of each pair; Vallado's examples use ``p`` and ``nu``). With ``M``, via the
+    eccentric anomaly: perifocal ``r = a (cos E - e, sqrt(1-e^2) sin E)``,
+    ``v = sqrt(mu a)/r (-sin E, sqrt(1-e^2) cos E)``; with ``nu``: ``r = p (cos nu, sin nu)/(1 + e cos nu)``,
+    ``v = sqrt(mu/p) (-sin nu, e + cos nu)`` (Vallado eq. 2-110); rotated by
+    ``R3(-raan) R1(-i) R3(-argp)`` (unit vectors P, Q of Curtis eq. 4.49). numpy (scalars or (N,)
+    arrays -> (3,) or (3, N)) and CasADi. On numpy input ``0 <= e < 1`` and a positive size are
+    required (:class:`OrbitError`).
+    """
+    _check_elements(a_m, p_m, e, mean_anomaly_rad, true_anomaly_rad, i_rad=i_rad, raan_rad=raan_rad, argp_rad=argp_rad)
+    if true_anomaly_rad is None:
+        if a_m is None:
+            a_m = p_m / (1.0 - e * e)
+        E = solve_kepler(mean_anomaly_rad, e)
+        sE, cE = bk.sin(E), bk.cos(E)
+        b = bk.sqrt(1.0 - e * e)
+        x, y = a_m * (cE - e), a_m * b * sE
+        r = a_m * (1.0 - e * cE)
+        k = bk.sqrt(mu * a_m) / r
+        vx, vy = -k * sE, k * b * cE
+    else:
+        if p_m is None:
+            p_m = a_m * (1.0 - e * e)
+        sn, cn = bk.sin(true_anomaly_rad), bk.cos(true_anomaly_rad)
+        r = p_m / (1.0 + e * cn)
+        x, y = r * cn, r * sn
+        k = bk.sqrt(mu / p_m)
+        vx, vy = -k * sn, k * (e + cn)
     cO, sO, ci, si = bk.cos(raan_rad), bk.sin(raan_rad), bk.cos(i_rad), bk.sin(i_rad)
     cw, sw = bk.cos(argp_rad), bk.sin(argp_rad)
     P = (cO * cw - sO * sw * ci, sO * cw + cO * sw * ci, sw * si)
@@ -156,7 +243,9 @@ def kepler_to_eci(a_m, e, i_rad, raan_rad, argp_rad, mean_anomaly_rad, *, mu=MU_
 def eci_to_kepler(r_I, v_I, *, mu=MU_EARTH_M3_S2) -> KeplerElements:
     """Classical elements from an ECI state (numpy; ``(3,)`` or batched ``(3, N)``; Vallado alg. 9).
 
-    Angles in ``[0, 2 pi)``. Robust forms: ``i = atan2(|h_xy|, h_z)``, argument of latitude
+    Angles in ``[0, 2 pi)``; the result also gives the true anomaly, the semi-latus rectum and the
+    argument of latitude (:attr:`KeplerElements.true_anomaly_rad`, ``p_m``, ``argument_of_latitude_rad``).
+    Robust forms: ``i = atan2(|h_xy|, h_z)``, argument of latitude
     ``u = atan2(r . (h^ x n^), r . n^)``, true anomaly ``nu = atan2(sqrt(p/mu) r.v, p - r)``,
     ``argp = u - nu``; the node line defaults to i1 for an equatorial orbit. Raises :class:`OrbitError`
     for an unbound or degenerate state.
@@ -228,6 +317,24 @@ def nodal_regression_rate_j2(a_m, e, i_rad, *, mu=MU_EARTH_M3_S2, j2=J2_EARTH, r
     return -1.5 * mean_motion(a_m, mu=mu) * j2 * (r_e / p) ** 2 * bk.cos(i_rad)
 
 
+def apsidal_rate_j2(a_m, e, i_rad, *, mu=MU_EARTH_M3_S2, j2=J2_EARTH, r_e=R_EARTH_M):
+    """Secular rate of the argument of perigee from J2, ``3/4 n J2 (R_E / p)^2 (5 cos^2 i - 1)`` [rad/s]
+    (Vallado eq. 9-41; zero at the critical inclination 63.43 deg)."""
+    p = a_m * (1.0 - e * e)
+    c = bk.cos(i_rad)
+    return 0.75 * mean_motion(a_m, mu=mu) * j2 * (r_e / p) ** 2 * (5.0 * c * c - 1.0)
+
+
+def mean_anomaly_rate_j2(a_m, e, i_rad, *, mu=MU_EARTH_M3_S2, j2=J2_EARTH, r_e=R_EARTH_M):
+    """Secular rate of the mean anomaly with J2, ``n + 3/4 n J2 (R_E / p)^2 sqrt(1 - e^2) (3 cos^2 i - 1)``
+    [rad/s] (Vallado eq. 9-41; the rate itself, not only the J2 correction to ``n``). ``a_m`` is the
+    mean (not osculating) semi-major axis."""
+    p = a_m * (1.0 - e * e)
+    c = bk.cos(i_rad)
+    n = mean_motion(a_m, mu=mu)
+    return n + 0.75 * n * j2 * (r_e / p) ** 2 * bk.sqrt(1.0 - e * e) * (3.0 * c * c - 1.0)
+
+
 # ----------------------------------------------------------------------------- numerical propagation
 def propagate_orbit(
     t_s,
@@ -239,6 +346,8 @@ def propagate_orbit(
     rtol: float = 1e-11,
     atol_m: float = 1e-6,
     mu=MU_EARTH_M3_S2,
+    j2=J2_EARTH,
+    r_e=R_EARTH_M,
 ) -> OrbitTrajectory:
     """Propagate an ECI state numerically and sample it at the times ``t_s`` [s] (any order).
 
@@ -251,8 +360,10 @@ def propagate_orbit(
 
     Parameters
     ----------
-    t_s : (N,) sample times [s]; may lie before ``t0_s`` (integrated backwards).
+    t_s : (N,) sample times [s]; may lie before ``t0_s`` (integrated backwards). A scalar time gives
+        ``t_s`` scalar and ``r_I``, ``v_I`` of shape (3,), like :func:`kepler_to_eci`; an array gives (3, N).
     r0_I, v0_I : (3,) state at ``t0_s`` [m], [m/s], ECI.
+    mu, j2, r_e : gravitational parameter [m^3/s^2], J2 [-] and the equatorial radius of the J2 term [m].
     """
     if model not in ORBIT_MODELS:
         raise OrbitError(f"propagate_orbit: model = {model!r}; allowed: {list(ORBIT_MODELS)}")
@@ -266,8 +377,10 @@ def propagate_orbit(
         raise OrbitError(f"propagate_orbit: rtol = {rtol!r}, atol_m = {atol_m!r}; both must be > 0")
     accel = two_body_j2_acceleration if model == "j2" else two_body_acceleration
 
+    kw = {"mu": mu, "j2": j2, "r_e": r_e} if model == "j2" else {"mu": mu}
+
     def rhs(_t, y):
-        return np.concatenate([y[3:], accel(y[:3], mu=mu)])
+        return np.concatenate([y[3:], accel(y[:3], **kw)])
 
     atol = np.array([atol_m] * 3 + [atol_m * 1e-3] * 3)
     Y = np.empty((6, t.size))
@@ -285,6 +398,8 @@ def propagate_orbit(
             raise OrbitError(f"propagate_orbit: integration failed ({sol.message})")
         ys = sol.y if order > 0 else sol.y[:, ::-1]
         Y[:, sel] = ys[:, inv]
+    if np.ndim(t_s) == 0:
+        return OrbitTrajectory(t_s=t[0], r_I=Y[:3, 0], v_I=Y[3:, 0])
     return OrbitTrajectory(t_s=t, r_I=Y[:3], v_I=Y[3:])
 
 
@@ -381,6 +496,6 @@ def orbit_trajectory(config, t_s, *, epoch_utc: _dt.datetime) -> OrbitTrajectory
         raan_rad=config.raan_rad,
         argp_rad=config.arg_perigee_rad,
         mean_anomaly_rad=config.mean_anomaly_rad,
-    )
+    ).check_above_surface()
     r0, v0 = kepler_to_eci(el.a_m, el.e, el.i_rad, el.raan_rad, el.argp_rad, el.mean_anomaly_rad)
     return propagate_orbit(t_s, r0, v0, model=config.propagator)

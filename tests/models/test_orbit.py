@@ -309,7 +309,9 @@ def test_parameter_errors():
     with pytest.raises(o.OrbitError, match=r"KeplerElements.e = 1.0: allowed 0 <= e < 1"):
         o.KeplerElements(**dict(ORCA, e=1.0))
     with pytest.raises(o.OrbitError, match="perigee radius"):
-        o.KeplerElements(**dict(ORCA, a_m=6000e3))
+        o.KeplerElements(**dict(ORCA, a_m=6000e3)).check_above_surface()
+    with pytest.raises(o.OrbitError, match=r"KeplerElements.a_m = -1.0: allowed a > 0"):
+        o.KeplerElements(**dict(ORCA, a_m=-1.0))
     with pytest.raises(o.OrbitError, match="i_rad"):
         o.KeplerElements(**dict(ORCA, i_rad=4.0))
     with pytest.raises(o.OrbitError, match="raan_rad = nan"):
@@ -343,3 +345,126 @@ def test_orbit_trajectory_from_scenario_config():
     assert np.allclose(tr.r_I, o.propagate_sgp4(np.array([0.0]), ISS_L1, ISS_L2, epoch_utc=ep).r_I)
     with pytest.raises(o.OrbitError, match="KeplerElements.e = 1.5"):
         o.orbit_trajectory(OrbitConfig("j2", 7e6, 1.5, 0.0, 0.0, 0.0, 0.0), np.array([0.0]), epoch_utc=ep)
+
+
+# ----------------------------------------------------------------------------- p / true-anomaly forms (issue 15)
+MU_VALLADO = 398600.4418e9  # Vallado's mu [m^3/s^2]
+
+
+def test_vallado_example_2_5_rv2coe_true_anomaly_and_semi_latus_rectum():
+    # Vallado, Fundamentals of Astrodynamics and Applications, 4th ed., example 2-5:
+    # r = [6524.834, 6862.875, 6448.296] km, v = [4.901327, 5.533756, -1.976341] km/s ->
+    # p = 11067.790 km, a = 36127.343 km, e = 0.83285, i = 87.87, raan = 227.89, argp = 53.38, nu = 92.335 deg
+    # (a perigee below the Earth's surface: elements are not rejected for it, check_above_surface is separate)
+    r = np.array([6524.834, 6862.875, 6448.296]) * 1e3
+    v = np.array([4.901327, 5.533756, -1.976341]) * 1e3
+    el = o.eci_to_kepler(r, v, mu=MU_VALLADO)
+    assert el.p_m / 1e3 == pytest.approx(11067.790, abs=0.01)
+    assert el.a_m / 1e3 == pytest.approx(36127.343, abs=0.01)
+    assert el.e == pytest.approx(0.83285, abs=1e-5)
+    deg = np.degrees([el.i_rad, el.raan_rad, el.argp_rad, el.true_anomaly_rad])
+    assert np.allclose(deg, [87.87, 227.89, 53.38, 92.335], atol=0.01)
+    assert math.degrees(el.argument_of_latitude_rad) == pytest.approx(53.38493 + 92.33516, abs=1e-4)
+    with pytest.raises(o.OrbitError, match="perigee radius"):
+        el.check_above_surface()
+
+
+def test_vallado_example_2_6_coe2rv_from_p_and_true_anomaly():
+    # Example 2-6: p = 11067.790 km, e = 0.83285, i = 87.87, raan = 227.89, argp = 53.38, nu = 92.335 deg ->
+    # r = [6525.368, 6861.532, 6449.119] km, v = [4.902279, 5.533140, -1.975710] km/s
+    s = o.kepler_to_eci(
+        p_m=11067.790e3,
+        e=0.83285,
+        i_rad=math.radians(87.87),
+        raan_rad=math.radians(227.89),
+        argp_rad=math.radians(53.38),
+        true_anomaly_rad=math.radians(92.335),
+        mu=MU_VALLADO,
+    )
+    assert np.allclose(s.r_I / 1e3, [6525.368, 6861.532, 6449.119], atol=1e-3)
+    assert np.allclose(s.v_I / 1e3, [4.902279, 5.533140, -1.975710], atol=1e-6)
+
+
+def test_the_four_element_forms_agree_and_anomaly_conversions_invert():
+    e = np.array([0.0, 0.1, 0.5, 0.9])
+    a = 8.0e6
+    M = np.array([0.3, 2.0, 4.0, 6.0])
+    nu = o.mean_to_true_anomaly(M, e)
+    assert np.allclose(np.mod(o.true_to_mean_anomaly(nu, e), 2 * np.pi), M, atol=1e-12)
+    ang = (0.9, 1.0, 0.4)
+    ref = o.kepler_to_eci(a, e, *ang, M)
+    for kw in (
+        dict(a_m=a, true_anomaly_rad=nu),
+        dict(p_m=a * (1 - e**2), mean_anomaly_rad=M),
+        dict(p_m=a * (1 - e**2), true_anomaly_rad=nu),
+    ):
+        s = o.kepler_to_eci(e=e, i_rad=ang[0], raan_rad=ang[1], argp_rad=ang[2], **kw)
+        assert np.allclose(s.r_I, ref.r_I, rtol=0, atol=1e-6) and np.allclose(s.v_I, ref.v_I, rtol=0, atol=1e-9)
+    el = o.eci_to_kepler(ref.r_I, ref.v_I)
+    wrap = lambda x: np.mod(x + 1.0, 2 * np.pi) - 1.0  # noqa: E731
+    assert np.allclose(wrap(el.true_anomaly_rad[1:] - nu[1:]), 0.0, atol=1e-9)
+    # a circular orbit has no perigee: only the argument of latitude is defined
+    assert np.allclose(wrap(el.argument_of_latitude_rad - (ang[2] + nu)), 0.0, atol=1e-9)
+
+
+def test_kepler_to_eci_bad_input():
+    ang = dict(i_rad=0.9, raan_rad=1.0, argp_rad=0.4)
+    with pytest.raises(o.OrbitError, match=r"e = 1.5; allowed: 0 <= e < 1"):
+        o.kepler_to_eci(7e6, 1.5, mean_anomaly_rad=0.0, **ang)
+    with pytest.raises(o.OrbitError, match=r"e = -0.1"):
+        o.kepler_to_eci(7e6, -0.1, mean_anomaly_rad=0.0, **ang)
+    with pytest.raises(o.OrbitError, match=r"a_m = -7000000.0; allowed: a finite length > 0"):
+        o.kepler_to_eci(-7e6, 0.1, mean_anomaly_rad=0.0, **ang)
+    with pytest.raises(o.OrbitError, match="exactly one of a_m"):
+        o.kepler_to_eci(7e6, 0.1, mean_anomaly_rad=0.0, p_m=7e6, **ang)
+    with pytest.raises(o.OrbitError, match="exactly one of mean_anomaly_rad"):
+        o.kepler_to_eci(7e6, 0.1, **ang)
+    with pytest.raises(o.OrbitError, match="missing argp_rad"):
+        o.kepler_to_eci(7e6, 0.1, 0.9, 1.0, mean_anomaly_rad=0.0)
+
+
+# ----------------------------------------------------------------------------- J2 secular rates
+def test_j2_secular_rates_against_sgp4_initialisation():
+    """Independent implementation: SGP4's initialisation (sgp4 package, Vallado et al. 2006) computes the
+    secular rates of M, argp and raan from Brouwer mean elements (J2 terms plus J2^2 / J4 terms ~1e-3
+    of them); with SGP4's WGS72 constants ours agree to that order."""
+    from sgp4.api import WGS72, Satrec
+
+    mu72, re72, j2_72 = 398600.8e9, 6378.135e3, 0.001082616
+    for e, inc, n_rev_day in ((0.0005, 51.64, 15.5), (0.01, 98.0, 14.2), (0.7, 63.4, 2.0), (0.1, 10.0, 5.0)):
+        sat = Satrec()
+        sat.sgp4init(
+            WGS72, "i", 1, 20000.0, 0.0, 0.0, 0.0, e, 0.5, math.radians(inc), 1.0, n_rev_day * 2 * math.pi / 1440, 2.0
+        )
+        a = sat.a * re72  # SGP4's (un-Kozai) mean semi-major axis [m]
+        kw = dict(mu=mu72, j2=j2_72, r_e=re72)
+        i = math.radians(inc)
+        assert o.mean_anomaly_rate_j2(a, e, i, **kw) * 60.0 == pytest.approx(sat.mdot, rel=2e-6)
+        assert o.apsidal_rate_j2(a, e, i, **kw) * 60.0 == pytest.approx(sat.argpdot, rel=3e-3, abs=1e-9)
+        assert o.nodal_regression_rate_j2(a, e, i, **kw) * 60.0 == pytest.approx(sat.nodedot, rel=3e-3)
+
+
+def test_sun_synchronous_and_critical_inclination():
+    # Sun-synchronous: the node follows the mean sun, 360 deg per 365.2422 days = 0.9856 deg/day; the widely
+    # tabulated inclination for a circular 800 km orbit is 98.6 deg (e.g. Vallado, 4th ed., section 11.4)
+    day = 86400.0
+    rate = o.nodal_regression_rate_j2(R_EARTH_M + 800e3, 0.0, math.radians(98.6))
+    assert math.degrees(rate) * day == pytest.approx(0.9856, rel=0.005)
+    # argp is frozen at the critical inclination acos(1/sqrt(5)) = 63.435 deg (Molniya orbits)
+    assert abs(o.apsidal_rate_j2(26600e3, 0.74, math.acos(1 / math.sqrt(5)))) < 1e-20
+
+
+def test_propagate_orbit_single_time_shape_and_j2_keywords():
+    r0, v0 = o.kepler_to_eci(**ORCA)
+    one = o.propagate_orbit(600.0, r0, v0)
+    many = o.propagate_orbit(np.array([600.0]), r0, v0)
+    assert one.r_I.shape == (3,) and one.v_I.shape == (3,) and np.ndim(one.t_s) == 0
+    assert many.r_I.shape == (3, 1)
+    assert np.allclose(one.r_I, many.r_I[:, 0])
+    # j2 = 0 is the two-body model; a larger r_e scales the J2 term by r_e^2
+    assert np.allclose(
+        o.propagate_orbit(600.0, r0, v0, j2=0.0).r_I, o.propagate_orbit(600.0, r0, v0, model="two_body").r_I, atol=1e-5
+    )
+    a = o.propagate_orbit(3000.0, r0, v0, j2=2 * J2_EARTH).r_I
+    b = o.propagate_orbit(3000.0, r0, v0, r_e=math.sqrt(2) * R_EARTH_M).r_I
+    assert np.allclose(a, b, atol=1e-4)
