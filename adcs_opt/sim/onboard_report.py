@@ -75,49 +75,58 @@ def estimation_summary(df: pd.DataFrame, *, convergence_s: float = CONVERGENCE_W
 
 
 def plot_estimation(df: pd.DataFrame, out_dir: str | Path, *, prefix: str = "estimation") -> list[Path]:
-    """PNG plots: attitude error per body axis [deg] with +-3-sigma, and the error angles.
+    """PNG plots: attitude error per body axis [deg] with its 3-sigma bound, and the error angles.
 
-    Writes ``<prefix>_error_axes.png`` (``est.dtheta_x/y/z`` against ``+-est.sigma3_att_x/y/z``) and
-    ``<prefix>_error_angle.png`` (``est.error_angle`` and, if logged, ``det.error_angle``) into
-    ``out_dir`` (created if needed); returns their paths.
+    Writes ``<prefix>_error_axes.png`` (``|est.dtheta_x/y/z|`` against ``est.sigma3_att_x/y/z`` on a log
+    scale, so the first seconds' tens of degrees and the converged sub-degree error are both readable)
+    and ``<prefix>_error_angle.png`` (``est.error_angle`` and, if logged, ``det.error_angle``) into
+    ``out_dir`` (created if needed); returns their paths. Time in the unit of every other plot of the
+    run (:func:`adcs_opt.sim.plots.time_axis`); oscillations faster than the plot resolves are drawn as
+    their envelope (:func:`adcs_opt.sim.plots.draw_series`).
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from adcs_opt.sim.plots import draw_series, time_axis
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t = _time(df)
+    t, t_label, _ = time_axis(_time(df))
     paths = []
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     for ax, a in zip(axes, "xyz"):
-        err = np.rad2deg(df[f"est.dtheta_{a} [rad]"].to_numpy(float))
+        err = np.abs(np.rad2deg(df[f"est.dtheta_{a} [rad]"].to_numpy(float)))
         s3 = df[f"est.sigma3_att_{a} [deg]"].to_numpy(float)
         s3 = np.where(np.isfinite(err), s3, np.nan)
-        ax.plot(t, err, lw=0.8, label=f"error {a}")
-        ax.plot(t, s3, "r--", lw=0.8, label="+-3 sigma")
-        ax.plot(t, -s3, "r--", lw=0.8)
-        ax.set_ylabel(f"dtheta_{a} [deg]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Attitude estimation error (body rotation vector) with filter 3-sigma bounds")
+        floor = 1e-4  # [deg]: an error of exactly zero (the first sample) stays on the log axis
+        draw_series(ax, t, np.maximum(err, floor), f"|error {a}|", log=True)
+        draw_series(ax, t, s3, "3-sigma (filter)", color="r", log=True, ls="--", lw=0.9)
+        ax.set_yscale("log")
+        ax.set_ylabel(f"|dtheta_{a}| [deg]")
+        ax.grid(True, which="major", alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7, ncol=2)
+    axes[-1].set_xlabel(t_label)
+    fig.suptitle("Attitude estimation error per body axis (rotation vector) and the filter's 3-sigma bound")
     fig.tight_layout()
     p = out / f"{prefix}_error_axes.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(p)
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.semilogy(t, np.rad2deg(df["est.error_angle [rad]"].to_numpy(float)), lw=0.8, label="filter")
+    fig, ax = plt.subplots(figsize=(9, 3.5))
     if "det.error_angle [rad]" in df.columns:
         det = np.rad2deg(df["det.error_angle [rad]"].to_numpy(float))
-        ax.semilogy(t, det, ".", ms=1.5, label="static determination")
-    ax.set_xlabel("t [s]")
+        ax.semilogy(t, det, ".", ms=1.5, color="C1", label="static determination")
+    draw_series(
+        ax, t, np.rad2deg(df["est.error_angle [rad]"].to_numpy(float)), "filter", color="C0", log=True, zorder=3
+    )
+    ax.set_yscale("log")
+    ax.set_xlabel(t_label)
     ax.set_ylabel("error angle [deg]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     p = out / f"{prefix}_error_angle.png"
     fig.savefig(p, dpi=110)

@@ -2,6 +2,17 @@
 
 Each plot is drawn only when its columns exist, so new devices appear as their outputs are logged.
 Columns are found by the naming scheme of :class:`adcs_opt.models.plant.Signal` (``name_label [unit]``).
+
+Readability rules shared by every plot of a run (also :mod:`adcs_opt.sim.onboard_report`):
+
+* one time unit, chosen from the run's length by :func:`time_axis` (minutes for the one-orbit main job);
+* a signal that oscillates faster than the plot can resolve (a tumble seen over an orbit) is drawn by
+  :func:`draw_series` as its min-max envelope per time bin with the bin mean, not as a solid block of
+  colour;
+* attitude angles are drawn only where the body rate is low enough for them to mean something
+  (:data:`ANGLE_RATE_LIMIT_DEG_S`); a tumbling run shows its pointing error, its rate and a zoom of its
+  quaternion over the last few rotations instead;
+* every panel has a legend.
 """
 
 from __future__ import annotations
@@ -18,19 +29,107 @@ import pandas as pd  # noqa: E402
 from adcs_opt.models.attitude import dcm_to_euler321, quat_to_dcm  # noqa: E402
 from adcs_opt.models.frames import lvlh_dcm_OI  # noqa: E402
 
+#: Body rate below which roll/pitch/yaw vs LVLH are drawn [deg/s] (above it they wrap too fast to read).
+ANGLE_RATE_LIMIT_DEG_S = 1.0
+#: Share of the run below that rate needed to draw the angles (else the quaternion zoom is drawn).
+ANGLE_MIN_SHARE = 0.25
+#: Time bins for deciding whether a line would be a solid block (about one per pixel column).
+PIXEL_BINS = 500
+#: Most time bins of a drawn envelope; fewer when the oscillation is slow, so that each bin spans at
+#: least two periods and neither its mean nor its edges alias (:func:`envelope_bins`).
+ENVELOPE_BINS = 150
+#: A series is drawn as an envelope when its median per-pixel spread exceeds this fraction of its range.
+DENSE_SPREAD = 0.2
+
 
 def _cols(df: pd.DataFrame, prefix: str, unit: str | None = None) -> list[str]:
     out = [c for c in df.columns if c.startswith(prefix)]
     return [c for c in out if unit is None or c.endswith(f"[{unit}]")]
 
 
+def time_axis(t_s) -> tuple[np.ndarray, str, float]:
+    """Times in the unit every plot of a run uses: ``(t, label, seconds per unit)``.
+
+    Seconds up to 10 min, minutes up to 3 h (the one-orbit main job), hours beyond.
+    """
+    t = np.asarray(t_s, dtype=float)
+    span = float(t[-1] - t[0]) if t.size else 0.0
+    if span > 3 * 3600:
+        return t / 3600.0, "time [h]", 3600.0
+    if span > 600:
+        return t / 60.0, "time [min]", 60.0
+    return t, "time [s]", 1.0
+
+
 def _time_axis(df: pd.DataFrame):
-    t = df.index.to_numpy()
-    if t.size and t[-1] > 3 * 3600:
-        return t / 3600.0, "time [h]"
-    if t.size and t[-1] > 600:
-        return t / 60.0, "time [min]"
-    return t, "time [s]"
+    t, label, _ = time_axis(df.index.to_numpy())
+    return t, label
+
+
+def envelope(t, y, bins: int = ENVELOPE_BINS):
+    """Per-bin ``(t_mid, y_min, y_mean, y_max)`` of ``y(t)`` over ``bins`` equal time bins (NaN ignored)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    edges = np.linspace(t[0], t[-1], bins + 1)
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, bins - 1)
+    ok = np.isfinite(y)
+    lo = np.full(bins, np.inf)
+    hi = np.full(bins, -np.inf)
+    np.minimum.at(lo, idx[ok], y[ok])
+    np.maximum.at(hi, idx[ok], y[ok])
+    total = np.bincount(idx[ok], weights=y[ok], minlength=bins)
+    count = np.bincount(idx[ok], minlength=bins)
+    has = count > 0
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    return mid[has], lo[has], total[has] / count[has], hi[has]
+
+
+def envelope_bins(t, y) -> int:
+    """Bins for the envelope of ``y(t)``: about two periods of its dominant oscillation per bin (the
+    period from the crossings of its median), between 20 and :data:`ENVELOPE_BINS`."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    centred = y[ok] - np.median(y[ok])
+    crossings = int(np.count_nonzero(np.diff(np.signbit(centred))))
+    if crossings < 2:
+        return ENVELOPE_BINS
+    return int(np.clip(crossings / 4.0, 20, ENVELOPE_BINS))  # crossings / 2 periods, 2 periods a bin
+
+
+def is_dense(t, y, bins: int = PIXEL_BINS) -> bool:
+    """True when a line plot of ``y(t)`` would be a solid block: within one pixel column it swings across
+    more than :data:`DENSE_SPREAD` of its range (1st to 99th percentile)."""
+    y = np.asarray(y, dtype=float)
+    finite = y[np.isfinite(y)]
+    if finite.size < 4 * bins:
+        return False
+    lo_q, hi_q = np.percentile(finite, [1.0, 99.0])  # robust: a start-up transient does not set the scale
+    span = float(hi_q - lo_q)
+    if span == 0.0:
+        return False
+    _, lo, _, hi = envelope(t, y, bins)
+    return bool(np.median(hi - lo) > DENSE_SPREAD * span)
+
+
+def draw_series(ax, t, y, label: str, *, color=None, log: bool = False, **line_kw):
+    """Plot ``y(t)`` as a line, or, when :func:`is_dense`, as its min-max envelope and bin mean.
+
+    ``log``: for a log axis (density judged on ``log10 y``; the envelope's lower edge kept positive).
+    Returns the line drawn.
+    """
+    y = np.asarray(y, dtype=float)
+    judged = np.log10(np.where(y > 0, y, np.nan)) if log else y
+    if not is_dense(t, judged):
+        (line,) = ax.plot(t, y, label=label, color=color, **line_kw)
+        return line
+    tm, lo, mean, hi = envelope(t, y, envelope_bins(t, judged))
+    if log:
+        lo = np.maximum(lo, np.nanmin(y[y > 0]) if np.any(y > 0) else 1e-300)
+    z = line_kw.get("zorder", 2)
+    (line,) = ax.plot(tm, mean, label=f"{label} (mean per bin)", color=color, lw=1.0, zorder=z)
+    ax.fill_between(tm, lo, hi, color=line.get_color(), alpha=0.3, lw=0, label=f"{label} (min-max)", zorder=z)
+    return line
 
 
 def euler_angles_BO_deg(df: pd.DataFrame) -> np.ndarray:
@@ -52,48 +151,99 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _rate_deg_s(df) -> np.ndarray:
+    return np.degrees(np.linalg.norm(df[_cols(df, "omega_BI_B_")].to_numpy(), axis=1))
+
+
 def plot_attitude(df, out: Path) -> Path:
-    t, tl = _time_axis(df)
-    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for c in _cols(df, "q_BI_"):
-        ax[0].plot(t, df[c], label=c.split(" ")[0])
-    ax[0].set_ylabel("q_BI [-]")
-    ax[0].legend(ncol=4, fontsize=8)
-    eul = euler_angles_BO_deg(df)
-    for i, name in enumerate(("roll", "pitch", "yaw")):
-        ax[1].plot(t, eul[:, i], label=name)
-    ax[1].set_ylabel("body vs LVLH, 3-2-1 [deg]")
-    ax[1].legend(ncol=3, fontsize=8)
+    """Pointing error vs LVLH, body rate, and the attitude itself where it can be read.
+
+    Roll/pitch/yaw vs LVLH are drawn where the rate is below :data:`ANGLE_RATE_LIMIT_DEG_S` when that
+    holds for at least :data:`ANGLE_MIN_SHARE` of the run; otherwise (a tumble) the last panel is a
+    zoom of ``q_BI`` over the last three rotations.
+    """
+    t, tl, unit_s = time_axis(df.index.to_numpy())
+    rate = _rate_deg_s(df)
+    slow = rate < ANGLE_RATE_LIMIT_DEG_S
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8))
+    draw_series(ax[0], t, np.degrees(df["pointing_error_nadir [rad]"]), "nadir pointing error vs LVLH")
+    ax[0].set_ylabel("pointing error [deg]")
+    ax[0].set_ylim(0, 230)  # room for the legend above 180 deg
+    ax[0].set_yticks([0, 30, 60, 90, 120, 150, 180])
+    draw_series(ax[1], t, rate, "|omega_BI_B|", color="k")
+    ax[1].axhline(ANGLE_RATE_LIMIT_DEG_S, color="r", ls="--", lw=0.8, label="limit for drawing angles")
+    ax[1].set_ylabel("body rate [deg/s]")
+    ax[1].set_ylim(0, 1.35 * max(float(np.nanmax(rate)), ANGLE_RATE_LIMIT_DEG_S))  # room for the legend
+    ax[1].sharex(ax[0])
+    if np.mean(slow) >= ANGLE_MIN_SHARE:
+        eul = euler_angles_BO_deg(df)
+        for i, name in enumerate(("roll", "pitch", "yaw")):
+            ax[2].plot(t, np.where(slow, eul[:, i], np.nan), label=name)
+        ax[2].set_ylabel("body vs LVLH, 3-2-1 [deg]")
+        ax[2].set_ylim(-180, 180)
+        ax[2].set_yticks([-180, -90, 0, 90, 180])
+        ax[2].set_title(f"attitude where |omega| < {ANGLE_RATE_LIMIT_DEG_S:g} deg/s", fontsize=9)
+        ax[2].sharex(ax[0])
+    else:
+        # A tumble: the quaternion over the last three rotations (or 10 samples at least).
+        period_s = 360.0 / max(float(np.median(rate[-min(len(rate), 100) :])), 1e-9)
+        t_s = df.index.to_numpy(float)
+        window = max(3.0 * period_s, 10.0 * (t_s[-1] - t_s[0]) / max(len(t_s) - 1, 1))
+        keep = t_s >= t_s[-1] - window
+        window = float(t_s[-1] - t_s[keep][0])
+        for c in _cols(df, "q_BI_"):
+            ax[2].plot(t[keep], df[c].to_numpy()[keep], ".-", ms=2, lw=0.8, label=c.split(" ")[0])
+        ax[2].set_ylabel("q_BI [-]")
+        ax[2].set_ylim(-1.05, 1.05)
+        ax[2].set_title(
+            f"tumbling (median {np.median(rate):.1f} deg/s; below {ANGLE_RATE_LIMIT_DEG_S:g} deg/s for "
+            f"{100 * np.mean(slow):.0f} % of the run, so no angles vs LVLH): "
+            f"q_BI over the last {window:.0f} s",
+            fontsize=9,
+        )
+    for a in ax:
+        a.legend(ncol=4, fontsize=7, loc="upper right")
+        a.grid(True, alpha=0.3)
     ax[1].set_xlabel(tl)
+    ax[2].set_xlabel(tl)
     return _save(fig, out / "attitude.png")
 
 
 def plot_rates(df, out: Path) -> Path:
+    """|omega| and each body-rate component (envelopes when they oscillate faster than the plot resolves)."""
     t, tl = _time_axis(df)
-    fig, ax = plt.subplots(figsize=(9, 4))
     w = df[_cols(df, "omega_BI_B_")]
-    for c in w.columns:
-        ax.plot(t, np.degrees(w[c]), label=c.split(" ")[0])
-    ax.plot(t, np.degrees(np.linalg.norm(w.to_numpy(), axis=1)), "k", lw=1, label="|omega|")
-    ax.set_ylabel("body rate [deg/s]")
-    ax.set_xlabel(tl)
-    ax.legend(ncol=4, fontsize=8)
+    fig, ax = plt.subplots(1 + w.shape[1], 1, figsize=(9, 2.0 * (1 + w.shape[1])), sharex=True)
+    draw_series(ax[0], t, np.degrees(np.linalg.norm(w.to_numpy(), axis=1)), "|omega_BI_B|", color="k")
+    ax[0].set_ylabel("|omega| [deg/s]", fontsize=8)
+    for a, c, color in zip(ax[1:], w.columns, ("C0", "C1", "C2")):
+        draw_series(a, t, np.degrees(w[c]), c.split(" ")[0], color=color)
+        a.set_ylabel(f"{c.split(' ')[0][-1]} [deg/s]", fontsize=8)
+    for a in ax:
+        a.legend(ncol=3, fontsize=7, loc="upper right")
+        a.grid(True, alpha=0.3)
+    ax[-1].set_xlabel(tl)
     return _save(fig, out / "rates.png")
 
 
 def plot_errors(df, out: Path) -> Path:
     t, tl = _time_axis(df)
     fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    ax[0].plot(t, np.degrees(df["pointing_error_nadir [rad]"]), label="pointing error vs LVLH (nadir)")
+    point = np.degrees(df["pointing_error_nadir [rad]"].to_numpy(float))
+    draw_series(ax[0], t, point, "pointing error vs LVLH (nadir)", log=True)
     if "est.error_angle [rad]" in df:
-        ax[0].plot(t, np.degrees(df["est.error_angle [rad]"]), label="estimation error")
+        est = np.degrees(df["est.error_angle [rad]"].to_numpy(float))
+        draw_series(ax[0], t, est, "estimation error", log=True)
     ax[0].set_ylabel("[deg]")
     ax[0].set_yscale("log")
-    ax[0].legend(fontsize=8)
+    ax[0].legend(fontsize=7, ncol=2, loc="lower right")
+    ax[0].grid(True, which="both", alpha=0.3)
     h = df[[f"h_total_I_{a} [N m s]" for a in "xyz"]].to_numpy()
     h0 = max(np.linalg.norm(h[0]), 1e-300)
-    ax[1].plot(t, np.linalg.norm(h - h[0], axis=1) / h0)
+    ax[1].plot(t, np.linalg.norm(h - h[0], axis=1) / h0, label="total angular momentum drift (inertial)")
     ax[1].set_ylabel("|h_I(t) - h_I(0)| / |h_I(0)|")
+    ax[1].legend(fontsize=7, loc="upper left")
+    ax[1].grid(True, alpha=0.3)
     ax[1].set_xlabel(tl)
     return _save(fig, out / "errors.png")
 
@@ -114,8 +264,9 @@ def plot_environment(df, out: Path) -> Path | None:
     ax[1].plot(t, df["env.illumination [-]"], "k", lw=1.5, label="illumination")
     ax[1].set_ylabel("sun direction, ECI / eclipse")
     ax[1].legend(ncol=4, fontsize=8)
-    ax[2].semilogy(t, np.maximum(df["env.rho [kg/m^3]"], 1e-30))
+    ax[2].semilogy(t, np.maximum(df["env.rho [kg/m^3]"], 1e-30), label="atmospheric density")
     ax[2].set_ylabel("density [kg/m^3]")
+    ax[2].legend(fontsize=8)
     ax[2].set_xlabel(tl)
     return _save(fig, out / "environment.png")
 
@@ -149,9 +300,10 @@ def plot_actuators(df, out: Path) -> Path | None:
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.6 * len(panels)), sharex=True, squeeze=False)
     for ax, (label, series) in zip(axes[:, 0], panels):
         for name, s in series.items():
-            ax.plot(t, s, label=name)
+            draw_series(ax, t, np.asarray(s, dtype=float), name)
         ax.set_ylabel(label, fontsize=8)
-        ax.legend(ncol=4, fontsize=7)
+        ax.legend(ncol=4, fontsize=7, loc="upper right")
+        ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel(tl)
     return _save(fig, out / "actuators.png")
 
