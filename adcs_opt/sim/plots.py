@@ -302,7 +302,7 @@ def plot_actuators(df, out: Path) -> Path | None:
         for name, s in series.items():
             draw_series(ax, t, np.asarray(s, dtype=float), name)
         ax.set_ylabel(label, fontsize=8)
-        ax.legend(ncol=4, fontsize=7, loc="upper right")
+        ax.legend(ncol=4, fontsize=7, loc="best")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel(tl)
     return _save(fig, out / "actuators.png")
