@@ -54,7 +54,7 @@ SUMMARY_FILE = "summary.json"
 PLOT_FILE = "distributions.png"
 
 #: Row columns that measure the execution rather than the run (they differ between two executions).
-TIMING_COLUMNS = ("wall_time_s", "real_time_factor", "run_wall_time_s", "session", "finished_unix_s")
+TIMING_COLUMNS = ("wall_time_s", "build_time_s", "real_time_factor", "run_wall_time_s", "session", "finished_unix_s")
 #: Row columns that identify a run or report on it, not metrics.
 ID_COLUMNS = ("run", "seed", "error", "scenario", "completed")
 
@@ -235,14 +235,14 @@ def write_row(dataset: Path, row: dict[str, Any]) -> Path:
     dataset.mkdir(parents=True, exist_ok=True)
     columns = {}
     for k, v in row.items():
-        if k == "error" or isinstance(v, str):
+        if k == "error" or v is None or isinstance(v, str):  # None: a text field without text (numbers are NaN)
             columns[k] = pa.array([v], type=pa.string())
         elif isinstance(v, bool):
             columns[k] = pa.array([v], type=pa.bool_())
         elif k in ("run", "seed", "session"):
             columns[k] = pa.array([int(v)], type=pa.int64())
         else:
-            columns[k] = pa.array([None if v is None else float(v)], type=pa.float64())
+            columns[k] = pa.array([float(v)], type=pa.float64())
     final = _part_path(dataset, int(row["run"]))
     tmp = dataset / f".{final.name}.{os.getpid()}.tmp"  # a leading dot: ignored by Parquet readers
     pq.write_table(pa.table(columns), tmp)
@@ -250,6 +250,13 @@ def write_row(dataset: Path, row: dict[str, Any]) -> Path:
         os.fsync(fh.fileno())
     os.replace(tmp, final)
     return final
+
+
+def _write_json(path: Path, data: dict) -> None:
+    """Write JSON atomically (temporary file + rename): a killed process leaves the old file or the new."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=str))
+    os.replace(tmp, path)
 
 
 def completed_indices(out_dir: str | Path) -> set[int]:
@@ -487,7 +494,7 @@ def run_campaign(
     fingerprint = _fingerprint(source_text if source_text is not None else repr(scenario), duration_s)
     campaign_path = out / CAMPAIGN_FILE
     done = completed_indices(out)
-    if campaign_path.exists() or done:
+    if done:  # a campaign.json without runs (a session that never started a run) is simply started afresh
         if not resume:
             raise ScenarioError(
                 "--out", str(out), "holds a campaign already: pass --resume to continue it, or choose another folder"
@@ -504,22 +511,20 @@ def run_campaign(
         sessions = []
     out.mkdir(parents=True, exist_ok=True)
     dataset = out / RUNS_DATASET
-    for stale in dataset.glob(".*.tmp") if dataset.is_dir() else ():
+    for stale in [*out.glob(".*.tmp"), *(dataset.glob(".*.tmp") if dataset.is_dir() else ())]:
         stale.unlink()  # a temporary file of a killed session: its run has no row and runs again
     session = len(sessions)
     sessions.append(time.time())
     mode = "scheduler" if scheduler else ("serial" if workers == 1 else "local_cluster")
-    campaign_path.write_text(
-        json.dumps(
-            {
-                "scenario": scenario.name,
-                "fingerprint": fingerprint,
-                "duration_s": scenario.simulation.duration_s,
-                "campaign_seed": campaign_seed(scenario),
-                "sessions": sessions,
-            },
-            indent=2,
-        )
+    _write_json(
+        campaign_path,
+        {
+            "scenario": scenario.name,
+            "fingerprint": fingerprint,
+            "duration_s": scenario.simulation.duration_s,
+            "campaign_seed": campaign_seed(scenario),
+            "sessions": sessions,
+        },
     )
     todo = [i for i in range(runs) if i not in done]
 
@@ -552,7 +557,12 @@ def run_campaign(
                 from distributed import Client, LocalCluster
 
                 if mode == "scheduler":
-                    client = Client(scheduler)
+                    try:
+                        client = Client(scheduler, timeout=20)
+                    except (OSError, TimeoutError, ValueError) as exc:
+                        raise ScenarioError(
+                            "--scheduler", scheduler, f"no dask scheduler answered there ({type(exc).__name__}: {exc})"
+                        ) from None
                 else:
                     cluster = LocalCluster(
                         n_workers=workers,
@@ -589,7 +599,7 @@ def run_campaign(
         },
     )
     paths = [dataset, campaign_path, out / SUMMARY_FILE]
-    paths[2].write_text(json.dumps(summary, indent=2, default=str))
+    _write_json(paths[2], summary)
     png = plot_distributions(frame, out / PLOT_FILE) if len(frame) else None
     if png is not None:
         paths.append(png)

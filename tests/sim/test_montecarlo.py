@@ -137,7 +137,11 @@ def test_table_parses_every_quantity():
         ),
         ({"initial_rate_deg_s": 3.0}, "initial_rate_deg_s", "expected a table"),
         ({"initial_rates": {"distribution": "normal", "sigma": 1.0}}, "initial_rates", "unknown key"),
-        ({"initial_rate_deg_s": {"distribution": "normal", "sigma": 1.0, "mean": 2}}, "initial_rate_deg_s.mean", "unknown key"),
+        (
+            {"initial_rate_deg_s": {"distribution": "normal", "sigma": 1.0, "mean": 2}},
+            "initial_rate_deg_s.mean",
+            "unknown key",
+        ),
         ({"noise_seed": "random"}, "noise_seed", "allowed values"),
         ({"seed": -3}, "seed", ">= 0"),
         ({"seed": 1.5}, "seed", "integer"),
@@ -231,6 +235,21 @@ def test_serial_and_local_cluster_give_identical_rows(scenario, tmp_path):
     m = s["metrics"]["mean_estimation_error_deg"]
     assert m["n"] == 4 and m["std"] > 0 and m["min"] <= m["mean"] <= m["max"] and m["p95"] <= m["max"]
     assert (tmp_path / "serial" / mc.PLOT_FILE).stat().st_size > 10_000
+
+
+def test_existing_cluster_by_scheduler_address(scenario, tmp_path):
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster:
+        result = mc.run_campaign(scenario, 2, tmp_path, scheduler=cluster.scheduler_address)
+    assert result.summary["mode"] == "scheduler" and result.summary["failed"] == 0
+    for i in range(2):  # the same runs, alone, through the same row writer
+        mc.write_row(tmp_path / "alone" / mc.RUNS_DATASET, mc.run_one(scenario, i))
+    pd.testing.assert_frame_equal(_identity(result.frame), _identity(mc.read_runs(tmp_path / "alone")))
 
 
 def test_failing_run_is_recorded_and_the_campaign_completes(scenario, tmp_path, monkeypatch):
