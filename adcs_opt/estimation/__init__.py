@@ -5,8 +5,16 @@ with fixed-size arrays and no Python branching on data, so that it can be emitte
 """
 
 from adcs_opt.estimation.foam import foam
-from adcs_opt.estimation.qmethod import AttitudeDeterminationError, q_method, weights_from_sigmas
+from adcs_opt.estimation.qmethod import AttitudeDeterminationError, AttitudeSolution, q_method, weights_from_sigmas
 from adcs_opt.estimation.quest import quest
 from adcs_opt.estimation.triad import triad
 
-__all__ = ["AttitudeDeterminationError", "foam", "q_method", "quest", "triad", "weights_from_sigmas"]
+__all__ = [
+    "AttitudeDeterminationError",
+    "AttitudeSolution",
+    "foam",
+    "q_method",
+    "quest",
+    "triad",
+    "weights_from_sigmas",
+]

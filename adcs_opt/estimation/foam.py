@@ -19,7 +19,7 @@ the attitude is unobservable (fewer than two non-parallel vectors), guarded by a
 from __future__ import annotations
 
 from adcs_opt import backend as bk
-from adcs_opt.estimation.qmethod import attitude_profile_matrix
+from adcs_opt.estimation.qmethod import AttitudeSolution, attitude_profile_matrix, solution
 from adcs_opt.models.attitude import shepperd_quat
 
 _NEWTON_STEPS = 5
@@ -44,6 +44,10 @@ def _fro2(M):
 
 def foam_dcm(b_B, r_I, weights, *, newton_steps: int = _NEWTON_STEPS):
     """Optimal ``A_BI`` (3 x 3) of Wahba's problem by FOAM; inputs as for :func:`foam`."""
+    return _foam(b_B, r_I, weights, newton_steps)[0]
+
+
+def _foam(b_B, r_I, weights, newton_steps):
     B = attitude_profile_matrix(b_B, r_I, weights)
     adjB = _adjugate(B)
     detB = bk.det(B) if not bk.is_symbolic(B) else (B[0, 0] * adjB[0, 0] + B[0, 1] * adjB[1, 0] + B[0, 2] * adjB[2, 0])
@@ -59,16 +63,22 @@ def foam_dcm(b_B, r_I, weights, *, newton_steps: int = _NEWTON_STEPS):
     zeta = kappa * lam - detB
     zeta = bk.where(bk.fabs(zeta) > 1e-300, zeta, 1e-300)
     BBtB = bk.matmul(bk.matmul(B, bk.transpose(B)), B)
-    return ((kappa + nB2) * B + lam * bk.transpose(adjB) - BBtB) / zeta
+    return ((kappa + nB2) * B + lam * bk.transpose(adjB) - BBtB) / zeta, lam
 
 
-def foam(b_B, r_I, weights, *, newton_steps: int = _NEWTON_STEPS):
-    """FOAM attitude ``q_BI`` (scalar last, ``q4 >= 0``).
+def foam(b_B, r_I, weights, *, newton_steps: int = _NEWTON_STEPS) -> AttitudeSolution:
+    """FOAM attitude.
 
     Parameters
     ----------
     b_B : (N, 3) measured unit vectors, body frame.
-    r_I : (N, 3) reference unit vectors, ECI.
+    r_I : (N, 3) reference unit vectors, I frame.
     weights : (N,) non-negative weights summing to 1 (e.g. :func:`~adcs_opt.estimation.weights_from_sigmas`).
+
+    Returns
+    -------
+    :class:`~adcs_opt.estimation.qmethod.AttitudeSolution`: ``q_BI`` (scalar last, ``q4 >= 0``, from the
+    FOAM matrix by Shepperd's method), FOAM's ``lambda``, the loss and ``P_theta_B``.
     """
-    return shepperd_quat(foam_dcm(b_B, r_I, weights, newton_steps=newton_steps))
+    A, lam = _foam(b_B, r_I, weights, newton_steps)
+    return solution(shepperd_quat(A), lam, b_B, r_I, weights)

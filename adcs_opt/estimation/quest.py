@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from adcs_opt import backend as bk
-from adcs_opt.estimation.qmethod import attitude_profile_matrix
+from adcs_opt.estimation.qmethod import AttitudeSolution, attitude_profile_matrix, solution
 from adcs_opt.models.attitude import quat_mul
 
 _NEWTON_ITERATIONS = 6
@@ -78,15 +78,20 @@ def _quest_unnormalized(B, lam):
     return bk.vec(x[0], x[1], x[2], gamma)
 
 
-def quest(b_B, r_I, weights, *, iterations: int = _NEWTON_ITERATIONS):
-    """QUEST attitude ``q_BI`` (scalar last, ``q4 >= 0``) from N vector pairs.
+def quest(b_B, r_I, weights, *, iterations: int = _NEWTON_ITERATIONS) -> AttitudeSolution:
+    """QUEST attitude from N vector pairs.
 
     Parameters
     ----------
     b_B : (N, 3) measured unit vectors, body frame.
-    r_I : (N, 3) reference unit vectors, ECI.
+    r_I : (N, 3) reference unit vectors, I frame.
     weights : (N,) non-negative weights, see :mod:`adcs_opt.estimation.qmethod`.
     iterations : Newton-Raphson steps on the characteristic equation (fixed, branch-free).
+
+    Returns
+    -------
+    :class:`~adcs_opt.estimation.qmethod.AttitudeSolution`: ``q_BI`` (scalar last, ``q4 >= 0``), the
+    Newton eigenvalue ``lambda_max``, the loss and ``P_theta_B``.
     """
     B = attitude_profile_matrix(b_B, r_I, weights)
     lam0 = weights[0]
@@ -107,4 +112,5 @@ def quest(b_B, r_I, weights, *, iterations: int = _NEWTON_ITERATIONS):
         cands.append(v if qr is None else quat_mul(v, qr))
     q = bk.select_by_max(scores, cands)
     q = q / bk.norm(q)
-    return q * bk.where(q[3] < 0, -1.0, 1.0)
+    q = q * bk.where(q[3] < 0, -1.0, 1.0)
+    return solution(q, lam, b_B, r_I, weights)
