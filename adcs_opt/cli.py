@@ -51,6 +51,13 @@ def _parser() -> argparse.ArgumentParser:
         "--no-compile", action="store_true", help="run the plant in CasADi's virtual machine, not native code"
     )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.add_argument(
+        "--engine",
+        choices=("compiled", "reference"),
+        default="compiled",
+        help="compiled: the whole closed loop native, one call per chunk (default); reference: the per-tick "
+        "path (same trajectory, slower)",
+    )
 
     _montecarlo_parser(sub)
 
@@ -93,7 +100,6 @@ def _montecarlo(args) -> int:
 
 def _simulate(args) -> int:
     from adcs_opt.sim.engine import run
-    from adcs_opt.sim.plots import plot_all
     from adcs_opt.sim.results import make_result
     from adcs_opt.sim.setup import build_simulation
 
@@ -103,16 +109,19 @@ def _simulate(args) -> int:
     if args.duration is not None:
         check_run_span(scenario.simulation.epoch_utc, args.duration, key="--duration")
     out = args.out if args.out is not None else Path("results") / scenario.name
-    sim = build_simulation(scenario, compile=not args.no_compile)
+    sim = build_simulation(scenario, compile=not args.no_compile, engine=args.engine)
     raw = run(sim, progress=not args.quiet, duration_s=args.duration)
     result = make_result(sim, raw)
     paths = result.write(out)
     if not args.no_plots:
+        from adcs_opt.sim.plots import plot_all
+
         paths += plot_all(result.frame, out)
     summary = result.summary.iloc[0]
     print(
-        f"simulated {summary['simulated_s']:.0f} s in {summary['wall_time_s']:.2f} s "
-        f"({summary['real_time_factor']:.0f}x real time); wrote {len(paths)} files to {out}"
+        f"simulated {summary['simulated_s']:.0f} s in {summary['wall_time_s']:.2f} s of loop "
+        f"({summary['real_time_factor']:.0f}x real time; build and compile {summary['build_time_s']:.1f} s); "
+        f"wrote {len(paths)} files to {out}"
     )
     for key in (
         "mean_pointing_error_nadir_deg",

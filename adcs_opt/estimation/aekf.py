@@ -36,8 +36,9 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.estimation.kalman import (
+    Estimator,
     EstimatorConfigError,
-    EstimatorStep,
+    EstimatorUpdate,
     QuaternionMeasurement,
     RateMeasurement,
     VectorMeasurement,
@@ -69,7 +70,7 @@ def vector_jacobian_q(q, r):
 
 
 @dataclass(frozen=True)
-class AEKF:
+class AEKF(Estimator):
     """Additive EKF on ``[q, omega]`` with a rigid-body dynamics model.
 
     Attributes
@@ -80,6 +81,10 @@ class AEKF:
     vectors, quaternions, rates : measurement descriptions.
     sigma_norm : 1-sigma of the norm-direction pseudo-noise of the quaternion update [-].
     """
+
+    second_block = ("sigma3_rate", "deg/s")
+    second_prior_kind = "rate"
+    uses_stored_momentum = True
 
     J_B: tuple[tuple[float, ...], ...]
     sigma_w: float
@@ -110,10 +115,6 @@ class AEKF:
             Signal("omega_est", 3, "rad/s"),
             Signal("P", n_sym(7), "-"),
         )
-
-    @property
-    def innovation_size(self) -> int:
-        return 4 * len(self.quaternions) + 3 * (len(self.vectors) + len(self.rates))
 
     def initial_state(
         self,
@@ -171,13 +172,38 @@ class AEKF:
         rows += [[0.0] * 4 + [F22[i, j] for j in range(3)] for i in range(3)]
         return bk.mat(rows)
 
-    def step(self, x_est, meas: dict, refs: dict, dt: float, *, inputs: dict | None = None) -> EstimatorStep:
-        """One tick: update with ``meas``/``refs`` at this tick, then propagate by ``dt`` [s].
+    # ------------------------------------------------------------------ Estimator protocol
+    def prior(self, q0_BI, second0, *, sigma_attitude_rad, sigma_second):
+        """:meth:`initial_state` with the body rate as the second block."""
+        return self.initial_state(
+            q0_BI, omega0_BI_B=second0, sigma_attitude_rad=sigma_attitude_rad, sigma_rate_rad_s=sigma_second
+        )
 
-        ``inputs`` may give ``tau_B`` (external torque [N m]), ``h_B`` (stored momentum [N m s]) and
-        ``h_dot_B`` (its body-frame rate [N m]) for the propagation; missing entries are zero.
-        """
-        inputs = inputs or {}
+    def second_prior(self, meas: dict):
+        """Rate prior: the first gyro's reading when it has a sample, else zero."""
+        if not self.rates:
+            return bk.vec(0.0, 0.0, 0.0)
+        g = self.rates[0]
+        return flag(meas, g.sensor) * get(meas, f"{g.sensor}.{g.output}", "measurement")
+
+    def second_from_truth(self, omega_true_B, sigma_second, draw3):
+        return np.asarray(omega_true_B, float) + sigma_second * np.asarray(draw3, float)
+
+    def innovation_blocks(self) -> list[tuple[str, int, str]]:
+        return (
+            [(m.sensor, 4, "-") for m in self.quaternions]
+            + [(f"{m.sensor}.{m.output}", 3, "-") for m in self.vectors]
+            + [(m.sensor, 3, "rad/s") for m in self.rates]
+        )
+
+    def attitude_covariance(self, x_est):
+        # q_true = q + dq, dq = 1/2 Xi(q) dtheta  =>  dtheta = 2 Xi(q)^T dq (M&C eq. 6.58 / Xi^T Xi = I3).
+        P = unpack_sym(x_est[7 : 7 + n_sym(7)], 7)
+        Xi = xi_matrix(x_est[0:4])
+        return 4.0 * bk.matmul(bk.transpose(Xi), bk.matmul(P[0:4, 0:4], Xi)), P[4:7, 4:7]
+
+    def update(self, x_est, meas: dict, refs: dict) -> EstimatorUpdate:
+        """Star-tracker, vector and gyro-rate updates at this tick (additive, normalised)."""
         q = x_est[0:4]
         w = x_est[4:7]
         P = unpack_sym(x_est[7 : 7 + n_sym(7)], 7)
@@ -216,7 +242,26 @@ class AEKF:
             q, w, P, resid, S = self._update(q, w, P, H, R, v, v * (w_m - w))
             innovations.append(resid)
             variances.append(diag_of(S, 3))
+        return EstimatorUpdate(
+            x_post=bk.concat(q, w, pack_sym(P, 7)),
+            innovation=bk.concat(*innovations),
+            innovation_variance=bk.concat(*variances),
+        )
 
+    def estimate(self, x_post, meas: dict):
+        w = x_post[4:7]
+        return x_post[0:4], w, 0.0 * w
+
+    def predict(self, x_post, meas: dict, dt: float, *, inputs: dict | None = None):
+        """One RK4 step of the dynamics model; ``Phi = I + F dt + (F dt)^2/2``.
+
+        ``inputs`` may give ``tau_B`` (external torque [N m]), ``h_B`` (stored momentum [N m s]) and
+        ``h_dot_B`` (its body-frame rate [N m]); missing entries are zero.
+        """
+        inputs = inputs or {}
+        q, w = x_post[0:4], x_post[4:7]
+        P = unpack_sym(x_post[7 : 7 + n_sym(7)], 7)
+        I7 = np.eye(7)
         zero3 = 0.0 * w
         tau = inputs.get("tau_B", zero3)
         h = inputs.get("h_B", zero3)
@@ -233,15 +278,7 @@ class AEKF:
         Phi = I7 + Fdt + 0.5 * bk.matmul(Fdt, Fdt)
         Qd = self._process_noise(q, F, dt)
         P_next = symmetrize(bk.matmul(Phi, bk.matmul(P, bk.transpose(Phi))) + Qd)
-        return EstimatorStep(
-            x_next=bk.concat(q_next, x_next[4:7], pack_sym(P_next, 7)),
-            q_BI=q,
-            omega_BI_B=w,
-            bias=zero3,
-            P=P,
-            innovation=bk.concat(*innovations),
-            innovation_variance=bk.concat(*variances),
-        )
+        return bk.concat(q_next, x_next[4:7], pack_sym(P_next, 7))
 
     def _process_noise(self, q, F, dt):
         """``Q ~= Qc dt + (F Qc + Qc F^T) dt^2/2 + F Qc F^T dt^3/3`` (first terms of Van Loan's integral)."""

@@ -9,6 +9,7 @@ point better than ``(I - K H) P``; the result is symmetrised ``(P + P^T)/2`` aft
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -121,6 +122,117 @@ class EstimatorStep:
     innovation: Any
     innovation_variance: Any
     extras: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class EstimatorUpdate:
+    """Result of the measurement updates of one tick (numpy or CasADi expressions).
+
+    Attributes
+    ----------
+    x_post : posterior filter state at this tick, laid out as the filter's ``states``.
+    innovation : stacked innovations of every configured measurement (zero where not valid).
+    innovation_variance : stacked diagonals of the innovation covariances ``S``.
+    """
+
+    x_post: Any
+    innovation: Any
+    innovation_variance: Any
+
+
+class Estimator(ABC):
+    """The protocol every recursive attitude filter follows (the flight software knows no other).
+
+    A filter is a frozen description; its methods build expressions (numpy or CasADi) and have no
+    side effects. One tick of the on-board software is :meth:`update` with this tick's measurements,
+    :meth:`estimate` of the posterior, then :meth:`predict` to the next tick.
+
+    Class attributes
+    ----------------
+    name : log prefix of the filter (``est``).
+    second_block : ``(name, unit)`` of the 3-vector estimated beside the attitude whose 3-sigma is
+        logged (``("sigma3_bias", "deg/s")`` for a gyro-bias filter).
+    second_prior_kind : ``"bias"`` or ``"rate"``: which ``[estimation]`` initial sigma is its prior.
+    uses_stored_momentum : its dynamics model takes the momentum stored in wheels (``inputs["h_B"]``).
+    """
+
+    name: str = "est"
+    second_block: tuple[str, str] = ("sigma3_second", "-")
+    second_prior_kind: str = "bias"
+    uses_stored_momentum: bool = False
+    vectors: tuple = ()
+    quaternions: tuple = ()
+    rates: tuple = ()
+
+    @property
+    @abstractmethod
+    def states(self) -> tuple:
+        """Signals of the filter state vector."""
+
+    @property
+    def state_size(self) -> int:
+        return sum(s.size for s in self.states)
+
+    @abstractmethod
+    def prior(self, q0_BI, second0, *, sigma_attitude_rad, sigma_second):
+        """Filter state at initialisation (symbolic-capable): attitude ``q0_BI`` and the second block."""
+
+    @abstractmethod
+    def second_prior(self, meas: dict):
+        """Initial value of the second block from this tick's measurements (zeros for a bias)."""
+
+    @abstractmethod
+    def second_from_truth(self, omega_true_B: np.ndarray, sigma_second: float, draw3: np.ndarray) -> np.ndarray:
+        """Initial second block when the filter starts from a perturbed truth (no static determination)."""
+
+    @abstractmethod
+    def update(self, x_est, meas: dict, refs: dict) -> EstimatorUpdate:
+        """Sequential measurement updates at this tick, gated by validity."""
+
+    @abstractmethod
+    def estimate(self, x_post, meas: dict):
+        """``(q_BI, omega_BI_B, bias)`` of a posterior state (rate [rad/s], bias [rad/s])."""
+
+    @abstractmethod
+    def predict(self, x_post, meas: dict, dt: float, *, inputs: dict | None = None):
+        """Filter state propagated by ``dt`` [s] from the posterior."""
+
+    @abstractmethod
+    def attitude_covariance(self, x_est):
+        """``(C_att, C_second)``: body rotation-vector covariance [rad^2] and the second block's (3 x 3)."""
+
+    @abstractmethod
+    def innovation_blocks(self) -> list[tuple[str, int, str]]:
+        """``(measurement name, size, unit)`` of the stacked innovation vector, in update order."""
+
+    @property
+    def innovation_size(self) -> int:
+        return sum(b[1] for b in self.innovation_blocks())
+
+    def propagation_sensors(self) -> tuple[str, ...]:
+        """Sensors whose held readings drive the propagation between samples (a gyro-driven filter's gyro)."""
+        return ()
+
+    def measured_sensors(self) -> tuple[str, ...]:
+        """Sensors whose samples the updates fuse (their freshness gates the updates)."""
+        return tuple(m.sensor for m in (*self.quaternions, *self.vectors, *self.rates))
+
+    def step(self, x_est, meas: dict, refs: dict, dt: float, *, inputs: dict | None = None) -> EstimatorStep:
+        """One tick: :meth:`update`, :meth:`estimate`, :meth:`predict`."""
+        up = self.update(x_est, meas, refs)
+        q, w, b = self.estimate(up.x_post, meas)
+        n_p = self.states[-1].size
+        n = int(round((np.sqrt(8 * n_p + 1) - 1) / 2))
+        P = unpack_sym(up.x_post[self.state_size - n_p : self.state_size], n)
+        return EstimatorStep(
+            x_next=self.predict(up.x_post, meas, dt, inputs=inputs),
+            q_BI=q,
+            omega_BI_B=w,
+            bias=b,
+            P=P,
+            innovation=up.innovation,
+            innovation_variance=up.innovation_variance,
+        )
 
 
 # ----------------------------------------------------------------------------- numerics

@@ -24,8 +24,9 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.estimation.kalman import (
+    Estimator,
     EstimatorConfigError,
-    EstimatorStep,
+    EstimatorUpdate,
     QuaternionMeasurement,
     VectorMeasurement,
     check_filter_config,
@@ -85,7 +86,7 @@ def error_transition(omega, dt):
 
 
 @dataclass(frozen=True)
-class MEKF:
+class MEKF(Estimator):
     """Multiplicative EKF driven by a rate gyro.
 
     Attributes
@@ -96,6 +97,10 @@ class MEKF:
     vectors : vector measurements (sun, magnetometer, nadir).
     quaternions : star-tracker measurements.
     """
+
+    second_block = ("sigma3_bias", "deg/s")
+    second_prior_kind = "bias"
+    uses_stored_momentum = False
 
     gyro: str
     sigma_v: float
@@ -114,10 +119,6 @@ class MEKF:
             Signal("bias_est", 3, "rad/s"),
             Signal("P", n_sym(6), "-"),
         )
-
-    @property
-    def innovation_size(self) -> int:
-        return 3 * (len(self.vectors) + len(self.quaternions))
 
     def initial_state(
         self,
@@ -151,8 +152,34 @@ class MEKF:
             ]
         )
 
-    def step(self, x_est, meas: dict, refs: dict, dt: float, *, inputs: dict | None = None) -> EstimatorStep:
-        """One tick: update with ``meas``/``refs`` at this tick, then propagate by ``dt`` [s]."""
+    # ------------------------------------------------------------------ Estimator protocol
+    def prior(self, q0_BI, second0, *, sigma_attitude_rad, sigma_second):
+        """:meth:`initial_state` with the gyro bias as the second block."""
+        return self.initial_state(
+            q0_BI, bias0=second0, sigma_attitude_rad=sigma_attitude_rad, sigma_bias_rad_s=sigma_second
+        )
+
+    def propagation_sensors(self) -> tuple[str, ...]:
+        return (self.gyro,)
+
+    def second_prior(self, meas: dict):
+        """The bias prior is zero (the bias is not observable from one sample)."""
+        return bk.vec(0.0, 0.0, 0.0)
+
+    def second_from_truth(self, omega_true_B, sigma_second, draw3):
+        return np.zeros(3)
+
+    def innovation_blocks(self) -> list[tuple[str, int, str]]:
+        return [(m.sensor, 3, "-") for m in self.quaternions] + [
+            (f"{m.sensor}.{m.output}", 3, "-") for m in self.vectors
+        ]
+
+    def attitude_covariance(self, x_est):
+        P = unpack_sym(x_est[7 : 7 + n_sym(6)], 6)
+        return P[0:3, 0:3], P[3:6, 3:6]
+
+    def update(self, x_est, meas: dict, refs: dict) -> EstimatorUpdate:
+        """Star-tracker then vector updates at this tick, each with the multiplicative reset."""
         q = x_est[0:4]
         beta = x_est[4:7]
         P = unpack_sym(x_est[7 : 7 + n_sym(6)], 6)
@@ -188,23 +215,30 @@ class MEKF:
             q, beta, P = self._reset(q, beta, dx), beta + dx[3:6], joseph_update(P, K, H, R)
             innovations.append(resid)
             variances.append(diag_of(S, 3))
+        return EstimatorUpdate(
+            x_post=bk.concat(q, beta, pack_sym(P, 6)),
+            innovation=bk.concat(*innovations),
+            innovation_variance=bk.concat(*variances),
+        )
 
+    def _omega_hat(self, beta, meas):
         v_g = flag(meas, self.gyro)
-        omega_hat = v_g * (get(meas, f"{self.gyro}.omega_B", "measurement") - beta)
+        return v_g * (get(meas, f"{self.gyro}.omega_B", "measurement") - beta)
+
+    def estimate(self, x_post, meas: dict):
+        beta = x_post[4:7]
+        return x_post[0:4], self._omega_hat(beta, meas), beta
+
+    def predict(self, x_post, meas: dict, dt: float, *, inputs: dict | None = None):
+        """Gyro-driven propagation: exact quaternion transition, closed-form Phi, Farrenkopf Q."""
+        q, beta = x_post[0:4], x_post[4:7]
+        P = unpack_sym(x_post[7 : 7 + n_sym(6)], 6)
+        omega_hat = self._omega_hat(beta, meas)
         q_next = quat_propagate(q, omega_hat, dt)
         Phi = error_transition(omega_hat, dt)
         P_next = bk.matmul(Phi, bk.matmul(P, bk.transpose(Phi))) + self.process_noise(dt)
         P_next = 0.5 * (P_next + bk.transpose(P_next))
-        x_next = bk.concat(q_next, beta, pack_sym(P_next, 6))
-        return EstimatorStep(
-            x_next=x_next,
-            q_BI=q,
-            omega_BI_B=omega_hat,
-            bias=beta,
-            P=P,
-            innovation=bk.concat(*innovations),
-            innovation_variance=bk.concat(*variances),
-        )
+        return bk.concat(q_next, beta, pack_sym(P_next, 6))
 
     @staticmethod
     def _reset(q, beta, dx):

@@ -258,61 +258,27 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
             sections[section] = parser(table)
     root.finish()
     _check_across_sections(sections, sc)
-    return Scenario(name, sim, orbit, sc, init, sections)
+    scenario = Scenario(name, sim, orbit, sc, init, sections)
+    _ = scenario.built  # resolve once, at load: every check across tables raises here
+    return scenario
 
 
 def _check_across_sections(sections: dict[str, Any], spacecraft: SpacecraftConfig) -> None:
-    """Checks that need more than one table (raised at load time, not at the start of a run)."""
+    """Checks that need more than one table and no built component (the rest happen in
+    :func:`adcs_opt.scenario.resolve.resolve_scenario`, also at load)."""
     if "montecarlo" in sections:
         from adcs_opt.scenario.sections.montecarlo import check_montecarlo
 
         check_montecarlo(sections["montecarlo"], sections, spacecraft.inertia_B)
     act = sections.get("actuators")
-    wheels = None
     sensors_cfg = sections.get("sensors")
     tach = sensors_cfg.tachometer if sensors_cfg is not None else None
-    if tach is not None:
-        if act is None or act.wheels is None:
-            raise ScenarioError(
-                "sensors.wheel_tachometer",
-                tach.name,
-                "a wheel tachometer measures the wheels of [actuators.wheels]: add that table or remove this one",
-            )
-        from dataclasses import replace
-
-        from adcs_opt.scenario.sections.actuators import build_actuator_components
-
-        (wheels,) = build_actuator_components(replace(act, magnetorquers=None, cmg=None))
-    from adcs_opt.scenario.sections.sensors import build_sensors
-
-    # Binding the tachometer to the wheels also checks its failure_bias length (one entry per wheel).
-    sensors = build_sensors(sensors_cfg, wheels=wheels) if sensors_cfg is not None else ()
-    if "estimation" in sections:
-        from adcs_opt.scenario.sections.estimation import build_estimator
-
-        if not sensors and sections["estimation"].filter != "none":
-            raise ScenarioError(
-                "estimation.filter",
-                sections["estimation"].filter,
-                "a filter needs sensors: add [sensors.*] tables or set filter = 'none'",
-            )
-        build_estimator(sections["estimation"], sensors, J_B=spacecraft.inertia_B)
-        if sections["estimation"].filter == "aekf" and act is not None:
-            if act.cmg is not None:
-                raise ScenarioError(
-                    "estimation.filter",
-                    "aekf",
-                    "the AEKF's dynamics model needs the momentum stored in the CMGs, which depends on the gimbal "
-                    "angles and rotor speeds, and no gimbal-angle or CMG-rotor sensor is modelled (without it the "
-                    "filter would propagate without the w x h term): use filter = 'mekf'",
-                )
-            if act.wheels is not None and tach is None:
-                raise ScenarioError(
-                    "estimation.filter",
-                    "aekf",
-                    "the AEKF's dynamics model needs the momentum stored in the wheels (the w x h term): add a "
-                    "[sensors.wheel_tachometer], or use filter = 'mekf'",
-                )
+    if tach is not None and (act is None or act.wheels is None):
+        raise ScenarioError(
+            "sensors.wheel_tachometer",
+            tach.name,
+            "a wheel tachometer measures the wheels of [actuators.wheels]: add that table or remove this one",
+        )
 
 
 SHIPPED = "adcs_opt.scenario.scenarios"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -66,3 +67,11 @@ class Scenario:
     spacecraft: SpacecraftConfig
     initial_state: InitialStateConfig
     sections: dict[str, Any] = field(default_factory=dict)  #: configs of the optional model sections
+
+    @cached_property
+    def built(self):
+        """The plant components, sensors and flight-software blocks, built once
+        (:func:`adcs_opt.scenario.resolve.resolve_scenario`; a ``dataclasses.replace`` copy rebuilds)."""
+        from adcs_opt.scenario.resolve import resolve_scenario
+
+        return resolve_scenario(self)

@@ -1,19 +1,29 @@
 """The simulation engine: continuous plant (RK4, fixed step) + on-board computer loop (ZOH).
 
 Seed Figure 2: the *simulator area* (orbit, environment, spacecraft dynamics, actuators) runs in
-continuous time, integrated by a fixed-step RK4 of the compiled plant Function; the *ADCS area*
-(sensors sampled, estimation and control on the on-board computer) runs at its own period, and its
-actuator commands are held constant (zero-order hold) until the next tick.
+continuous time, integrated by a fixed-step RK4 of the plant Function; the *ADCS area* (sensors
+sampled, flight software on the on-board computer) runs at its own period, and its actuator commands
+are held constant (zero-order hold) until the next tick (:mod:`adcs_opt.sim.loop`).
+
+Two engines give the same trajectory (same seed, same noise arrays):
+
+``compiled`` (default)
+    the whole tick is one CasADi Function rolled over a chunk of ticks (nested ``mapaccum``),
+    compiled to native code once and called once per chunk;
+``reference``
+    the per-tick path: the sensor, flight-software, plant and truth Functions called tick by tick
+    from Python, the sampling schedule and the hold in numpy.
 
 Design:
-* The orbit and the environment do not depend on the attitude, so they are computed ahead, in
-  chunks of the run, vectorised over the half-step grid the RK4 stages need.
-* The plant is never rebuilt or interpreted per step: one Function integrates one OBC period, and
-  is compiled to native code (the same generated C as the OBC export) and called through ctypes.
-* All randomness comes from one ``numpy.random.Generator`` seeded by the scenario: a run is
-  reproducible bit for bit.
-* A failure part-way (a diverging state, a solver error in the flight software) stops the run but
-  keeps every tick already computed: the result carries the error and the rows up to it.
+* The orbit and the environment do not depend on the attitude, so they are computed ahead, chunk by
+  chunk, vectorised over the half-step grid the RK4 stages need.
+* All randomness comes from one ``numpy.random.Generator`` seeded by the scenario: sensor and plant
+  noise are drawn once per chunk as an array (tick-major), so a run is reproducible bit for bit and
+  the chunk length does not change it.
+* Logged rows are outputs of the loop at the log period: row ``j`` is tick ``j log_every``, from
+  ``t = 0`` to the last logged tick at or before the end time.
+* A diverging state stops the run but keeps every row before it: the result carries the error.
+  ``real_time_factor`` uses the loop's wall time; building and compiling are reported apart.
 """
 
 from __future__ import annotations
@@ -21,42 +31,36 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from adcs_opt.models.context import ENV_FIELDS, ENV_SIZE
+from adcs_opt.fsw.block import FswInitialConditions
+from adcs_opt.fsw.chain import FlightSoftware
+from adcs_opt.fsw.sensing import SensorLayout
+from adcs_opt.models.context import ENV_SIZE
 from adcs_opt.models.plant import Plant
 from adcs_opt.sim.compile import native_or_vm
-from adcs_opt.sim.integrators import rk4_multistep_function
+from adcs_opt.sim.integrators import stage_environment
+from adcs_opt.sim.loop import LOGGED_ENV_FIELDS, LOGGED_ENV_INDEX, ClosedLoop, logged_env_columns
 
-#: Largest number of plant steps integrated per chunk (bounds the environment grid held in memory).
+ENGINES = ("compiled", "reference")
+#: Most plant steps per chunk (bounds the environment grid and noise held in memory).
 MAX_CHUNK_STEPS = 20_000
 
-#: Environment fields logged with the results (the rest can be recomputed from the orbit).
-LOGGED_ENV_FIELDS = ("r_I", "v_I", "B_I", "sun_I", "illumination", "rho")
+__all__ = [
+    "ENGINES",
+    "LOGGED_ENV_FIELDS",
+    "RawResult",
+    "Simulation",
+    "SimulationDiverged",
+    "logged_env_columns",
+    "run",
+]
 
 
 class SimulationDiverged(RuntimeError):
     """The plant state became non-finite."""
-
-
-class OnboardSoftware(Protocol):
-    """The ADCS area: what runs at every on-board computer tick.
-
-    ``step`` sees the true plant state and environment only through its sensor models, and returns
-    the plant input vector (commands and noise inputs laid out as ``plant.input_signals``) to hold
-    until the next tick, plus a vector of logged values named by ``log_columns``.
-    """
-
-    log_columns: list[str]
-
-    def initial_state(self, rng: np.random.Generator) -> np.ndarray: ...
-
-    def step(
-        self, t: float, x_obc: np.ndarray, x_plant: np.ndarray, env: np.ndarray, rng: np.random.Generator
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -71,193 +75,217 @@ class Simulation:
     seed: int
     orbit: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]  #: t_s (N,) -> r_I, v_I (3, N)
     environment: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]  #: (t, r, v) -> (ENV_SIZE, N)
-    onboard: OnboardSoftware | None = None
+    sensors: tuple[SensorLayout, ...] = ()
+    flight_software: FlightSoftware | None = None
+    r0_I: np.ndarray | None = None  #: a-priori orbit state of the on-board propagator [m]
+    v0_I: np.ndarray | None = None  #: [m/s]
+    gyro_bias_state: slice | None = None  #: true gyro bias in the sensor states (truth comparison)
     compile: bool = True
+    engine: str = "compiled"
     chunk_s: float = 600.0
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    def loop(self) -> ClosedLoop:
+        return ClosedLoop(
+            self.plant,
+            self.sensors,
+            self.flight_software,
+            step_s=self.step_s,
+            obc_period_s=self.obc_period_s,
+            gyro_bias_state=self.gyro_bias_state,
+        )
 
 
 @dataclass
 class RawResult:
-    """Arrays of a run (one row per logged tick) before they become a DataFrame."""
+    """Rows of a run (one per logged tick) before they become a DataFrame."""
 
     t_s: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    y: np.ndarray
-    env: np.ndarray
-    obc: np.ndarray | None
-    wall_time_s: float
+    rows: np.ndarray  #: (n_rows, len(columns))
+    columns: list[str]
+    wall_time_s: float  #: the loop (environment, native calls, noise, logs)
+    build_time_s: float = 0.0  #: Functions built and compiled (cache hits are fast)
     error: str | None = None
+    engine: str = "compiled"
 
 
-def run(sim: Simulation, *, progress: bool = False, duration_s: float | None = None) -> RawResult:
+def _chunk_rows(n_rows_total: int, rows_per_chunk: int) -> int:
+    """Rows per compiled chunk: the configured chunk, or the next power of two of a shorter run
+    (few distinct Functions, hence few compiled libraries, whatever the duration)."""
+    if n_rows_total >= rows_per_chunk:
+        return rows_per_chunk
+    return min(rows_per_chunk, 1 << max(0, int(np.ceil(np.log2(max(n_rows_total, 1))))))
+
+
+def run(
+    sim: Simulation, *, progress: bool = False, duration_s: float | None = None, engine: str | None = None
+) -> RawResult:
     """Integrate the closed loop over the scenario duration (or ``duration_s``)."""
-    wall0 = time.perf_counter()
-    plant = sim.plant
-    h, T = sim.step_s, sim.obc_period_s
-    substeps = int(round(T / h))
-    duration = sim.duration_s if duration_s is None else duration_s
-    n_ticks = int(np.ceil(duration / T - 1e-9))
+    engine = sim.engine if engine is None else engine
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}; allowed: {ENGINES}")
+    duration = sim.duration_s if duration_s is None else float(duration_s)
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration_s = {duration!r}; must be a positive number of seconds")
+    t_build = time.perf_counter()
+    loop = sim.loop()
+    T = sim.obc_period_s
+    n_ticks = max(1, int(np.ceil(duration / T - 1e-9)))
     log_every = max(1, int(round(sim.log_period_s / T)))
+    n_rows_total = n_ticks // log_every + 1
+    chunk_ticks_max = max(1, min(int(round(sim.chunk_s / T)), MAX_CHUNK_STEPS // loop.substeps))
+    rows_chunk = _chunk_rows(n_rows_total, max(1, chunk_ticks_max // log_every))
+    ticks_chunk = rows_chunk * log_every
+
     rng = np.random.default_rng(sim.seed)
-    # Chunk length: at most chunk_s of simulated time and MAX_CHUNK_STEPS plant steps, never longer than the run.
-    chunk_ticks = max(1, min(int(round(sim.chunk_s / T)), n_ticks, MAX_CHUNK_STEPS // substeps))
+    acc = _initial_accumulator(sim, loop, rng)
+    if engine == "compiled":
+        chunk_fn = native_or_vm(loop.chunk_function(rows_chunk, log_every), sim.compile)
+        stepper = None
+    else:
+        stepper = _ReferenceStepper(loop, sim.compile)
+    build_time = time.perf_counter() - t_build
 
-    noise_slices = []
-    i = 0
-    for s in plant.input_signals:
-        if s.noise:
-            noise_slices.append(slice(i, i + s.size))
-        i += s.size
-    u_cmd = np.zeros(plant.nu)  # commands without on-board software
-
-    n_log = n_ticks // log_every + 1
-    log = _Logger(n_log, plant, sim.onboard.log_columns if sim.onboard is not None else None)
-
-    x = plant.x0.copy()
-    x_obc = sim.onboard.initial_state(rng) if sim.onboard is not None else None
-    # Open loop (nothing on board, no noise inputs): one call integrates a whole chunk; the last chunk
-    # is padded to the same length (extra steps discarded) so only one Function is ever compiled.
-    open_loop = sim.onboard is None and not noise_slices
-    n_fn = substeps * (chunk_ticks if open_loop else 1)
-    step_fn = native_or_vm(_tick_function(plant, h, n_fn), sim.compile)
-    out_fn = native_or_vm(plant.outputs, sim.compile)
+    wall0 = time.perf_counter()
+    out = np.full((n_rows_total, loop.row_size), np.nan)
+    n_done, error = 0, None
     bar = _progress_bar(n_ticks, progress)
-    error = None
     try:
-        for k0 in range(0, n_ticks, chunk_ticks):
-            k1 = min(n_ticks, k0 + chunk_ticks)
-            # Half-step grid of this chunk: 2 * substeps samples per tick, plus the end point.
-            n_grid_ticks = chunk_ticks if open_loop else k1 - k0
-            t_grid = k0 * T + (h / 2) * np.arange(2 * substeps * n_grid_ticks + 1)
+        for r0 in range(0, n_rows_total, rows_chunk):
+            k0 = r0 * log_every
+            t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
             r_I, v_I = sim.orbit(t_grid)
-            env = np.asfortranarray(sim.environment(t_grid, r_I, v_I))
+            env = sim.environment(t_grid, r_I, v_I)
             if env.shape != (ENV_SIZE, t_grid.size) or not np.all(np.isfinite(env)):
                 raise SimulationDiverged(
                     f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape"
                 )
-            if open_loop:
-                _, traj, _ = step_fn(k0 * T, x, u_cmd, env, plant.p0)
-                for k in range(k0, k1):
-                    if k % log_every == 0:
-                        x_k = x if k == k0 else traj[:, (k - k0) * substeps - 1]
-                        env_col = env[:, 2 * substeps * (k - k0)]
-                        log.add(k * T, x_k, u_cmd, out_fn(k * T, x_k, u_cmd, env_col, plant.p0), env_col)
-                x = traj[:, (k1 - k0) * substeps - 1].copy()
-                if not np.all(np.isfinite(x)):
-                    raise SimulationDiverged(f"plant state became non-finite before t = {k1 * T:.3f} s")
-                bar.update(k1 - k0)
-                continue
-            for k in range(k0, k1):
-                t = k * T
-                col = 2 * substeps * (k - k0)
-                env_k = env[:, col : col + 2 * substeps + 1]
-                u = u_cmd
-                if sim.onboard is not None:
-                    x_obc, u, obc_log = sim.onboard.step(t, x_obc, x, env_k[:, 0], rng)
-                if noise_slices:
-                    u = u.copy()
-                    for s in noise_slices:
-                        u[s] = rng.standard_normal(s.stop - s.start)
-                x_next, _, y = step_fn(t, x, u, env_k, plant.p0)
-                if k % log_every == 0:
-                    log.add(t, x, u, y, env_k[:, 0], obc_log if sim.onboard is not None else None)
-                x = x_next
-                if not np.all(np.isfinite(x)):
-                    raise SimulationDiverged(f"plant state became non-finite between t = {t:.3f} s and {t + T:.3f} s")
-                bar.update(1)
-        t_end = n_ticks * T
-        if n_ticks % log_every == 0:
-            r_I, v_I = sim.orbit(np.array([t_end]))
-            env_end = sim.environment(np.array([t_end]), r_I, v_I)[:, 0]
-            u = u_cmd if sim.onboard is None else u
-            # The on-board log of the end row repeats the last tick's (no tick runs at the end time).
-            log.add(t_end, x, u, out_fn(t_end, x, u, env_end, plant.p0), env_end, log.last_obc())
-    except (SimulationDiverged, RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
+            e3s = stage_environment(env, loop.substeps, ticks_chunk)
+            # Tick-major draws: the stream does not depend on the chunk length.
+            noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
+            if stepper is None:
+                acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0)
+                rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
+            else:
+                acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
+            n_new = min(rows_chunk, n_rows_total - r0)
+            x_rows = rows[:n_new, : loop.nx]
+            bad = ~np.all(np.isfinite(x_rows), axis=1)
+            if bad.any():
+                first = int(np.argmax(bad))
+                out[r0 : r0 + first] = rows[:first]
+                n_done = r0 + first
+                raise SimulationDiverged(f"plant state became non-finite by t = {(r0 + first) * log_every * T:.3f} s")
+            out[r0 : r0 + n_new] = rows[:n_new]
+            n_done = r0 + n_new
+            acc = np.asarray(acc_next, float)
+            if not np.all(np.isfinite(acc[1 : 1 + loop.nx])) and n_done < n_rows_total:
+                raise SimulationDiverged(f"plant state became non-finite before t = {n_done * log_every * T:.3f} s")
+            bar.update(min(n_ticks, n_done * log_every) - bar.n)
+    except SimulationDiverged as exc:
         error = f"{type(exc).__name__}: {exc}"
     finally:
         bar.close()
-    return log.result(wall_time_s=time.perf_counter() - wall0, error=error)
-
-
-def _tick_function(plant: Plant, h: float, n_steps: int) -> ca.Function:
-    """``(t0, x0, u, env, p) -> (x_end, x_traj, y0)``: ``n_steps`` RK4 steps with ZOH input, and the
-    plant outputs at the start, in one call (one native call per OBC tick)."""
-    F = rk4_multistep_function(plant.dynamics, h, n_steps)
-    t0 = ca.MX.sym("t0")
-    x0 = ca.MX.sym("x0", plant.nx)
-    u = ca.MX.sym("u", plant.nu)
-    env = ca.MX.sym("env", ENV_SIZE, 2 * n_steps + 1)
-    p = ca.MX.sym("p", plant.p0.size)
-    x_end, traj = F(t0, x0, u, env, p)
-    y0 = plant.outputs(t0, x0, u, env[:, 0], p)
-    return ca.Function(
-        f"tick_{n_steps}",
-        [t0, x0, u, env, p],
-        [x_end, traj, y0],
-        ["t0", "x0", "u", "env", "p"],
-        ["x_end", "x_traj", "y0"],
+    wall = time.perf_counter() - wall0
+    rows = out[:n_done]
+    _mask_absent_estimates(rows, loop.columns)
+    return RawResult(
+        t_s=np.arange(n_done) * log_every * T,
+        rows=rows,
+        columns=list(loop.columns),
+        wall_time_s=wall,
+        build_time_s=build_time,
+        error=error,
+        engine=engine,
     )
 
 
-def _env_slice(name: str) -> slice:
-    i = 0
-    for n, size, _, _ in ENV_FIELDS:
-        if n == name:
-            return slice(i, i + size)
-        i += size
-    raise KeyError(name)
-
-
-def logged_env_columns() -> list[str]:
-    """Column names of the logged environment fields."""
-    cols = []
-    for name, size, unit, _ in ENV_FIELDS:
-        if name in LOGGED_ENV_FIELDS:
-            cols += [f"env.{name} [{unit}]"] if size == 1 else [f"env.{name}_{a} [{unit}]" for a in "xyz"]
-    return cols
-
-
-class _Logger:
-    """Preallocated rows of the logged ticks; :meth:`result` returns the rows filled so far."""
-
-    def __init__(self, n_rows: int, plant: Plant, obc_columns: list[str] | None):
-        self.env_idx = np.concatenate([np.arange(ENV_SIZE)[_env_slice(name)] for name in LOGGED_ENV_FIELDS])
-        self.t = np.full(n_rows, np.nan)
-        self.x = np.full((n_rows, plant.nx), np.nan)
-        self.u = np.full((n_rows, plant.nu), np.nan)
-        self.y = np.full((n_rows, len(plant.output_columns)), np.nan)
-        self.env = np.full((n_rows, self.env_idx.size), np.nan)
-        self.obc = None if obc_columns is None else np.full((n_rows, len(obc_columns)), np.nan)
-        self.n = 0
-
-    def add(self, t, x, u, y, env_col, obc=None) -> None:
-        k = self.n
-        self.t[k], self.x[k], self.u[k], self.y[k] = t, x, u, y
-        self.env[k] = env_col[self.env_idx]
-        if self.obc is not None:
-            self.obc[k] = obc
-        self.n += 1
-
-    def last_obc(self):
-        return None if self.obc is None or self.n == 0 else self.obc[self.n - 1]
-
-    def result(self, *, wall_time_s: float, error: str | None) -> RawResult:
-        k = slice(0, self.n)
-        return RawResult(
-            t_s=self.t[k],
-            x=self.x[k],
-            u=self.u[k],
-            y=self.y[k],
-            env=self.env[k],
-            obc=None if self.obc is None else self.obc[k],
-            wall_time_s=wall_time_s,
-            error=error,
+def _initial_accumulator(sim: Simulation, loop: ClosedLoop, rng: np.random.Generator) -> np.ndarray:
+    """``[0, x0_plant, x0_sensors, 0, x0_fsw]``: sensor turn-on states first, then the flight software's."""
+    xs = np.concatenate([lay.sensor.initial_state(rng) for lay in sim.sensors] + [np.zeros(0)])
+    x_fsw = np.zeros(0)
+    if sim.flight_software is not None:
+        init = FswInitialConditions(
+            r_I=np.asarray(sim.r0_I, float),
+            v_I=np.asarray(sim.v0_I, float),
+            q_BI=sim.plant.x0[0:4].copy(),
+            omega_BI_B=sim.plant.x0[4:7].copy(),
+            rng=rng,
         )
+        x_fsw = sim.flight_software.initial_state(init)
+    return loop.initial_accumulator(sim.plant.x0, xs, x_fsw)
+
+
+def _mask_absent_estimates(rows: np.ndarray, columns: list[str]) -> None:
+    """Truth errors of estimates that do not exist yet are NaN (filter not initialised, no valid pair)."""
+    idx = {c: i for i, c in enumerate(columns)}
+    rules = []
+    if "est.initialised [-]" in idx:
+        est_err = [idx[c] for c in ("est.error_angle [rad]",) if c in idx]
+        est_err += [i for c, i in idx.items() if c.startswith(("est.dtheta_", "est.bias_error_"))]
+        rules.append((idx["est.initialised [-]"], est_err))
+    if "det.valid [-]" in idx and "det.error_angle [rad]" in idx:
+        rules.append((idx["det.valid [-]"], [idx["det.error_angle [rad]"]]))
+    for flag, cols in rules:
+        absent = rows[:, flag] < 0.5
+        if absent.any():
+            rows[np.ix_(absent, cols)] = np.nan
+
+
+class _ReferenceStepper:
+    """The per-tick path: sensors, flight software, plant and truth Functions called one by one."""
+
+    def __init__(self, loop: ClosedLoop, compile: bool):
+        self.loop = loop
+        self.plant_tick = native_or_vm(loop.plant_tick, compile)
+        self.outputs = native_or_vm(loop.plant.outputs, compile)
+        self.sensors = native_or_vm(loop.sensors, compile) if loop.sensors is not None else None
+        self.fsw = native_or_vm(loop.fsw_function, compile) if loop.fsw_function is not None else None
+        self.truth = native_or_vm(loop.truth, compile) if loop.truth is not None else None
+        sch = loop.schedule
+        self.y_owner, self.x_owner, self.ratio = sch.y_owner, sch.x_owner, sch.ratio
+
+    def chunk(self, acc, e3s, noise, p, rows: int, log_every: int):
+        lp = self.loop
+        k0, x, xs, y_held, x_fsw = lp.split(np.asarray(acc, float))
+        k0 = int(round(k0))
+        out = np.empty((rows, lp.row_size))
+        u = np.zeros(lp.plant.nu)
+        for j in range(rows * log_every):
+            k = k0 + j
+            t = k * lp.T
+            e = e3s[:, j]
+            env0 = e[:ENV_SIZE]
+            n_s, n_p = noise[: lp.nn_s, j], noise[lp.nn_s :, j]
+            y, xs_next = y_held, xs
+            if self.sensors is not None:
+                xs_new, y_new = self.sensors(t, x, env0, p, xs, n_s)
+                due = (k % self.ratio) == 0
+                y = np.where(due[self.y_owner], y_new, y_held)
+                xs_next = np.where(due[self.x_owner], xs_new, xs) if lp.nxs else xs
+            if self.fsw is not None:
+                x_fsw_next, u_cmd, logs = self.fsw(t, x_fsw, y)
+            else:
+                x_fsw_next, u_cmd, logs = x_fsw, np.zeros(lp.n_cmd), np.zeros(0)
+            u = np.zeros(lp.plant.nu)
+            u[lp.command_index] = u_cmd
+            u[lp.noise_index] = n_p
+            x_next = self.plant_tick(t, x, u, e.reshape(3 * ENV_SIZE, lp.substeps, order="F"), p)
+            if j % log_every == 0:
+                parts = [x, u, np.atleast_1d(self.outputs(t, x, u, env0, p)), env0[LOGGED_ENV_INDEX]]
+                if self.fsw is not None:
+                    parts += [np.atleast_1d(logs), y, np.atleast_1d(self.truth(x, env0, xs, logs))]
+                else:
+                    parts += [y]
+                out[j // log_every] = np.concatenate(parts)
+            x, xs, y_held, x_fsw = np.asarray(x_next, float), xs_next, y, np.atleast_1d(x_fsw_next)
+        acc_next = np.concatenate([[k0 + rows * log_every], x, xs, y_held, x_fsw])
+        return acc_next, out
 
 
 class _NoBar:
+    n = 0
+
     def update(self, n: int) -> None:
         pass
 

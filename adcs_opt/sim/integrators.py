@@ -76,3 +76,48 @@ def rk4_multistep_function(
     return ca.Function(
         name, [t0, x0, u, env, p], [traj[:, -1], traj], ["t0", "x0", "u", "env", "p"], ["x_end", "x_traj"]
     )
+
+
+def rk4_zoh_function(
+    dynamics: ca.Function, h: float, n_steps: int, *, normalize_quaternion: bool = True, name: str = "rk4_zoh"
+) -> ca.Function:
+    """``(t0, x0, u, e3s, p) -> x_end``: ``n_steps`` RK4 steps with ``u`` held (ZOH).
+
+    ``e3s`` is ``(3 ENV_SIZE, n_steps)``: column ``j`` stacks the environment at the three stage
+    times of step ``j`` (``t_j``, ``t_j + h/2``, ``t_j + h``), arranged by the caller, so the Function
+    holds one step and a loop (``mapaccum``) and no index table: its generated code has the same size
+    for any ``n_steps``. Time is carried in the accumulator.
+    """
+    step = rk4_step_function(dynamics, h, normalize_quaternion=normalize_quaternion)
+    nx = dynamics.size1_in(1)
+    nu = dynamics.size1_in(2)
+    npar = dynamics.size1_in(4)
+    xa = ca.SX.sym("x", nx + 1)
+    e3 = ca.SX.sym("e3", 3 * ENV_SIZE)
+    ua = ca.SX.sym("u", nu)
+    pa = ca.SX.sym("p", npar)
+    env3 = ca.horzcat(e3[0:ENV_SIZE], e3[ENV_SIZE : 2 * ENV_SIZE], e3[2 * ENV_SIZE :])
+    tk = xa[nx]
+    acc = ca.Function("rk4_acc", [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)])
+    t0 = ca.MX.sym("t0")
+    x0 = ca.MX.sym("x0", nx)
+    u = ca.MX.sym("u", nu)
+    e3s = ca.MX.sym("e3s", 3 * ENV_SIZE, n_steps)
+    p = ca.MX.sym("p", npar)
+    if n_steps == 1:
+        x_end = acc(ca.vertcat(x0, t0), e3s, u, p)[:nx]
+    else:
+        rolled = acc.mapaccum(f"{name}_steps", n_steps, [0], [0])
+        x_end = rolled(ca.vertcat(x0, t0), e3s, ca.repmat(u, 1, n_steps), ca.repmat(p, 1, n_steps))[:nx, -1]
+    return ca.Function(name, [t0, x0, u, e3s, p], [x_end], ["t0", "x0", "u", "e3s", "p"], ["x_end"])
+
+
+def stage_environment(env_grid, steps_per_tick: int, n_ticks: int):
+    """Arrange a half-step environment grid ``(ENV_SIZE, 2 S n + 1)`` into the per-tick stage
+    columns ``(3 ENV_SIZE S, n)`` of :func:`rk4_zoh_function` (S steps per tick, n ticks)."""
+    import numpy as np
+
+    s, m = steps_per_tick, n_ticks
+    g = 2 * (np.arange(m)[:, None] * s + np.arange(s)[None, :])  # (m, s) first column of each step
+    stages = np.stack([env_grid[:, g], env_grid[:, g + 1], env_grid[:, g + 2]], axis=1)  # (ENV, 3, m, s)
+    return np.asfortranarray(stages.transpose(0, 1, 3, 2).reshape(3 * ENV_SIZE * s, m, order="F"))

@@ -11,7 +11,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from adcs_opt.sim.engine import RawResult, Simulation, logged_env_columns
+from adcs_opt.sim.engine import RawResult, Simulation
+from adcs_opt.sim.onboard_report import estimation_summary
+from adcs_opt.sim.truth import EST_ERROR_ANGLE
 
 TIME_INDEX = "t [s]"
 
@@ -40,17 +42,9 @@ class SimulationResult:
 
 
 def to_frame(sim: Simulation, raw: RawResult) -> pd.DataFrame:
-    """Every state, command, plant output, logged environment field and on-board log, by time."""
-    plant = sim.plant
-    parts = [
-        pd.DataFrame(raw.x, columns=plant.state_columns),
-        pd.DataFrame(raw.u, columns=plant.input_columns),
-        pd.DataFrame(raw.y, columns=plant.output_columns),
-        pd.DataFrame(raw.env, columns=logged_env_columns()),
-    ]
-    if raw.obc is not None and sim.onboard is not None:
-        parts.append(pd.DataFrame(raw.obc, columns=sim.onboard.log_columns))
-    df = pd.concat(parts, axis=1)
+    """Every state, command, plant output, logged environment field, on-board log, sensor output and
+    truth comparison, by time (the loop's row columns, :attr:`adcs_opt.sim.loop.ClosedLoop.columns`)."""
+    df = pd.DataFrame(raw.rows, columns=raw.columns)
     # An output that repeats a state under the same name (e.g. a wheel's momentum) is kept once.
     df = df.loc[:, ~df.columns.duplicated()]
     df.index = pd.Index(raw.t_s, name=TIME_INDEX)
@@ -78,6 +72,8 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
         "scenario": sim.metadata.get("scenario", ""),
         "simulated_s": float(raw.t_s[-1]) if raw.t_s.size else 0.0,
         "wall_time_s": raw.wall_time_s,
+        "build_time_s": raw.build_time_s,
+        "engine": raw.engine,
         "real_time_factor": (float(raw.t_s[-1]) / raw.wall_time_s) if raw.t_s.size and raw.wall_time_s > 0 else 0.0,
         "completed": raw.error is None,
     }
@@ -104,9 +100,11 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
             row["mean_power_balance_W"] = float((generated - consumed).mean())
         if "env.illumination [-]" in frame:
             row["sunlit_fraction"] = float(frame["env.illumination [-]"].mean())
-    extra = getattr(sim.onboard, "summary", None)
-    if callable(extra) and raw.t_s.size:
-        row.update(extra(frame))
+    if EST_ERROR_ANGLE in frame.columns and raw.t_s.size:
+        s = estimation_summary(frame)
+        row["mean_estimation_error_deg"] = s["mean_error_deg"]
+        row["p95_estimation_error_deg"] = s["p95_error_deg"]
+        row["estimation_summary_from_s"] = s["from_s"]
     row["incomplete_reason"] = raw.error
     bad = non_finite_metrics(row)
     if bad:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from adcs_opt.fsw.chain import FlightSoftware
+from adcs_opt.fsw.sensing import measurement_keys, sensor_layouts
 from adcs_opt.models.attitude import quat_mul
 from adcs_opt.models.context import pack_env
 from adcs_opt.models.frames import atmosphere_relative_velocity_I, lvlh_quat_OI
@@ -52,13 +54,8 @@ def kinematic_environment(t_s, r_I, v_I) -> np.ndarray:
 
 
 def scenario_components(scenario: Scenario) -> list[PlantComponent]:
-    """Plant components of every optional section of the scenario, in a fixed order."""
-    from adcs_opt.scenario.sections.registry import COMPONENT_BUILDERS
-
-    components: list[PlantComponent] = []
-    for builder in COMPONENT_BUILDERS:
-        components += builder(scenario)
-    return components
+    """Plant components of every optional section of the scenario (``scenario.built``), in a fixed order."""
+    return list(scenario.built.components)
 
 
 def scenario_environment(scenario: Scenario):
@@ -86,22 +83,33 @@ def initial_q_BI(scenario: Scenario, r0_I: np.ndarray, v0_I: np.ndarray) -> np.n
     return np.asarray(quat_mul(init.q, lvlh_quat_OI(r0_I, v0_I)), float)
 
 
-def build_simulation(scenario: Scenario, *, compile: bool = True) -> Simulation:
-    """Assemble the plant and the run set-up of a validated scenario."""
+def build_simulation(scenario: Scenario, *, compile: bool = True, engine: str = "compiled") -> Simulation:
+    """Assemble the plant, sensors, flight software and run set-up of a validated scenario.
+
+    Everything comes from ``scenario.built`` (built once, at load); ``engine`` is ``"compiled"`` (the
+    whole loop native, one call per chunk) or ``"reference"`` (the per-tick path).
+    """
     sim_cfg = scenario.simulation
     orbit = OrbitSource(scenario.orbit, epoch_utc=sim_cfg.epoch_utc)
     r0, v0 = orbit.initial_state()
-    components = scenario_components(scenario)
+    built = scenario.built
     plant = build_plant(
-        components,
+        built.components,
         J_B=scenario.spacecraft.inertia_B,
         q0_BI=initial_q_BI(scenario, r0, v0),
         omega0_BI_B=scenario.initial_state.omega_BI_B,
     )
-    environment = scenario_environment(scenario)
-    from adcs_opt.sim.onboard import build_onboard
-
-    onboard = build_onboard(scenario, plant, compile=compile)
+    layouts = sensor_layouts(built.sensors)
+    fsw = None
+    gyro_bias = None
+    if built.fsw_blocks:
+        fsw = FlightSoftware(
+            blocks=built.fsw_blocks,
+            measurements=measurement_keys(layouts),
+            command_signals=tuple(s for s in plant.input_signals if not s.noise),
+            dt=sim_cfg.obc_period_s,
+        )
+        gyro_bias = _gyro_bias_state(fsw, layouts)
     return Simulation(
         plant=plant,
         step_s=sim_cfg.step_s,
@@ -110,8 +118,24 @@ def build_simulation(scenario: Scenario, *, compile: bool = True) -> Simulation:
         log_period_s=sim_cfg.log_period_s,
         seed=sim_cfg.seed,
         orbit=orbit,
-        environment=environment,
-        onboard=onboard,
+        environment=scenario_environment(scenario),
+        sensors=layouts,
+        flight_software=fsw,
+        r0_I=r0,
+        v0_I=v0,
+        gyro_bias_state=gyro_bias,
         compile=compile,
+        engine=engine,
         metadata={"scenario": scenario.name, "epoch_utc": sim_cfg.epoch_utc.isoformat()},
     )
+
+
+def _gyro_bias_state(fsw: FlightSoftware, layouts) -> slice | None:
+    """Slice of the true bias of the gyro that drives the filter (its first sensor state), if any."""
+    try:
+        est = fsw.block("est").estimator
+    except KeyError:
+        return None
+    names = est.propagation_sensors()
+    lay = next((lay for lay in layouts if lay.name in names and lay.sensor.state_size >= 3), None)
+    return None if lay is None else slice(lay.x.start, lay.x.start + 3)

@@ -41,22 +41,21 @@ def test_chunk_boundaries_do_not_change_the_result(sim):
     a = run(sim)
     b = run(dataclasses.replace(sim, chunk_s=7.0))
     assert a.error is None and b.error is None
-    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.rows, b.rows, rtol=1e-12, atol=1e-12)
     assert a.t_s[-1] == pytest.approx(120.0) and a.t_s.size == 121
 
 
 def test_native_and_vm_agree(sim):
     a = run(sim, duration_s=30.0)
     b = run(dataclasses.replace(sim, compile=False), duration_s=30.0)
-    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(a.y, b.y, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(a.rows, b.rows, rtol=1e-12, atol=1e-13)
 
 
 def test_log_period_decimates_without_changing_values(sim):
     full = run(sim, duration_s=40.0)
     every4 = run(dataclasses.replace(sim, log_period_s=4.0), duration_s=40.0)
     assert every4.t_s.tolist() == full.t_s[::4].tolist()
-    np.testing.assert_array_equal(every4.x, full.x[::4])
+    np.testing.assert_array_equal(every4.rows, full.rows[::4])
 
 
 def test_a_failure_part_way_keeps_every_tick_already_computed(sim):
@@ -70,4 +69,4 @@ def test_a_failure_part_way_keeps_every_tick_already_computed(sim):
     assert raw.error is not None and "not finite" in raw.error
     good = run(sim)
     assert raw.t_s.size == 50 and raw.t_s[-1] == 49.0  # the chunks before the failure
-    np.testing.assert_array_equal(raw.x, good.x[:50])
+    np.testing.assert_allclose(raw.rows, good.rows[:50], rtol=1e-12, atol=0)  # orbit restarts per chunk

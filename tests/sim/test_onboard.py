@@ -27,8 +27,8 @@ from adcs_opt.models.environment import EnvironmentConfig, evaluate_environment
 from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.loader import parse_scenario, scenario_text
 from adcs_opt.sim import engine
-from adcs_opt.sim.onboard import build_onboard, estimation_summary, onboard_frame, plot_estimation
-from adcs_opt.sim.onboard_fsw import filter_prior
+from adcs_opt.sim.onboard_report import estimation_summary, plot_estimation
+from adcs_opt.sim.results import make_result
 from adcs_opt.sim.setup import build_simulation
 
 ORCASAT_SENSORS = {
@@ -50,18 +50,19 @@ def orcasat_data(*, duration_s=900.0, sensors=None, seed=1, estimation=None):
     return data
 
 
-def run(data):
+def run(data, *, compile=True, engine_name="compiled"):
+    """``(simulation, raw result, frame with a "t [s]" column)`` of a scenario dict, atmosphere off."""
     sc = parse_scenario(data, name="orcasat")
-    sim = build_simulation(sc)
+    sim = build_simulation(sc, compile=compile, engine=engine_name)
     cfg = EnvironmentConfig(atmosphere="none")
 
     def env(t, r, v):
         return evaluate_environment(t, r, v, epoch_utc=sc.simulation.epoch_utc, config=cfg)
 
-    ob = build_onboard(sc, sim.plant)
-    res = engine.run(dataclasses.replace(sim, onboard=ob, environment=env))
+    sim = dataclasses.replace(sim, environment=env)
+    res = engine.run(sim)
     assert res.error is None, res.error
-    return ob, res, onboard_frame(res.t_s, res.obc, ob.log_columns)
+    return sim, res, make_result(sim, res).frame.reset_index()
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +71,8 @@ def nominal():
 
 
 def test_mekf_converges_with_orcasat_sensors(nominal, tmp_path):
-    ob, res, df = nominal
-    assert isinstance(ob.spec.estimator, MEKF)
+    sim, res, df = nominal
+    assert isinstance(sim.flight_software.block("est").estimator, MEKF)
     # TRIAD initialises the filter at the first tick where sun and field are both valid (t = 0 here).
     assert df["est.initialised [-]"].iloc[0] == 1.0 and df["det.valid [-]"].iloc[0] == 1.0
     s = estimation_summary(df)
@@ -123,8 +124,7 @@ def test_same_seed_bit_identical_and_different_seed_differs():
     _, r1, df1 = run(orcasat_data(duration_s=120.0))
     _, r2, df2 = run(orcasat_data(duration_s=120.0))
     _, r3, df3 = run(orcasat_data(duration_s=120.0, seed=2))
-    np.testing.assert_array_equal(r1.obc, r2.obc)
-    np.testing.assert_array_equal(r1.x, r2.x)
+    np.testing.assert_array_equal(r1.rows, r2.rows)
     assert not np.array_equal(df1["sensor.mag.B_B_x [T]"], df3["sensor.mag.B_B_x [T]"])
     assert not np.array_equal(df1["est.q_BI_1 [-]"], df3["est.q_BI_1 [-]"])
 
@@ -146,20 +146,19 @@ def test_gps_resets_the_onboard_propagator_and_slow_sensors_hold():
     assert np.all(b[2::2][:10] != b[0:-2:2][:10])
 
 
-def test_period_not_a_multiple_of_the_obc_period_raises():
+def test_period_not_a_multiple_of_the_obc_period_raises_at_load():
     sensors = copy.deepcopy(ORCASAT_SENSORS)
     sensors["gyro"]["period_s"] = 0.5
-    sc = parse_scenario(orcasat_data(sensors=sensors), name="orcasat")
     with pytest.raises(ScenarioError, match=r"sensors\.gyro\.period_s.*multiple.*obc_period_s = 1\.0"):
-        build_onboard(sc, build_simulation(sc).plant)
+        parse_scenario(orcasat_data(sensors=sensors), name="orcasat")
     data = orcasat_data()
     del data["sensors"], data["estimation"]  # a filter without sensors is itself a load error
     sc = parse_scenario(data, name="orcasat")
-    assert build_onboard(sc, build_simulation(sc).plant) is None
+    assert build_simulation(sc).flight_software is None
 
 
 def test_filter_prior_matches_the_filters_and_casadi():
-    """The symbolic prior equals MEKF/AEKF.initial_state on numpy and evaluates identically on SX."""
+    """``Estimator.prior`` equals MEKF/AEKF.initial_state on numpy and evaluates identically on SX."""
     q0 = np.array([0.1, -0.3, 0.2, 0.9])
     q0 /= np.linalg.norm(q0)
     vec = (VectorMeasurement("fss", "sun_B", "sun_I", 1e-3),)
@@ -173,10 +172,10 @@ def test_filter_prior_matches_the_filters_and_casadi():
             aekf.initial_state(q0, omega0_BI_B=(0.01, 0.02, -0.01), sigma_attitude_rad=0.2, sigma_rate_rad_s=0.01),
         ),
     ):
-        spec = type("S", (), {"estimator": est, "initial_attitude_sigma_rad": 0.2, "initial_second_sigma": 0.01})()
-        np.testing.assert_allclose(filter_prior(spec, q0, second), ref, rtol=0, atol=1e-15)
+        prior = est.prior(q0, second, sigma_attitude_rad=0.2, sigma_second=0.01)
+        np.testing.assert_allclose(prior, ref, rtol=0, atol=1e-15)
         qs, ws = ca.SX.sym("q", 4), ca.SX.sym("w", 3)
-        f = ca.Function("prior", [qs, ws], [filter_prior(spec, qs, ws)])
+        f = ca.Function("prior", [qs, ws], [est.prior(qs, ws, sigma_attitude_rad=0.2, sigma_second=0.01)])
         np.testing.assert_allclose(np.asarray(f(q0, second)).ravel(), ref, rtol=0, atol=1e-15)
 
 
@@ -199,38 +198,27 @@ def test_estimation_summary_closed_form():
 
 
 def test_native_and_virtual_machine_give_the_same_logs():
-    """The compiled (C, ctypes) Functions and CasADi's VM evaluate the same flight software."""
+    """The compiled (C, ctypes) loop and CasADi's VM evaluate the same flight software."""
     data = orcasat_data(duration_s=20.0, estimation={"filter": "aekf"})
     del data["actuators"]  # AEKF + wheels needs a [sensors.wheel_tachometer] (tests/sim/test_onboard_tachometer.py)
-    sc = parse_scenario(data, name="orcasat")
-    sim = build_simulation(sc)
-    cfg = EnvironmentConfig(atmosphere="none")
-    sim = dataclasses.replace(
-        sim, environment=lambda t, r, v: evaluate_environment(t, r, v, epoch_utc=sc.simulation.epoch_utc, config=cfg)
-    )
     out = []
     for native in (True, False):
-        ob = build_onboard(sc, sim.plant, compile=native)
-        assert isinstance(ob.spec.estimator, AEKF)
-        res = engine.run(dataclasses.replace(sim, onboard=ob))
-        assert res.error is None
-        out.append(res.obc)
+        sim, res, _ = run(data, compile=native)
+        assert isinstance(sim.flight_software.block("est").estimator, AEKF)
+        out.append(res.rows)
     np.testing.assert_allclose(out[0], out[1], rtol=1e-9, atol=1e-12)
 
 
-def test_summary_hook_reads_the_engine_frame(nominal):
-    """``AdcsSoftware.summary`` (used by the results table) works on a time-indexed frame too."""
-    ob, res, df = nominal
-    framed = df.set_index("t [s]")
-    s = ob.summary(framed)
+def test_summary_reads_the_engine_frame(nominal):
+    """The results summary reports the estimation summary of the run's frame."""
+    sim, res, df = nominal
+    s = make_result(sim, res).summary.iloc[0]
     assert s["mean_estimation_error_deg"] == pytest.approx(estimation_summary(df)["mean_error_deg"], rel=1e-15)
     assert s["estimation_summary_from_s"] == 300.0
 
 
 def test_estimation_summary_of_a_short_run_uses_its_second_half():
     import pandas as pd
-
-    from adcs_opt.sim.onboard import estimation_summary
 
     t = np.arange(0.0, 101.0)
     err = np.where(t < 50.0, np.deg2rad(10.0), np.deg2rad(1.0))

@@ -22,12 +22,12 @@ import numpy as np
 import pytest
 
 from adcs_opt.estimation.aekf import AEKF
+from adcs_opt.fsw.estimation import FilterBlock, WheelMomentumSource, wheel_momentum_inputs
 from adcs_opt.models.environment import EnvironmentConfig, evaluate_environment
 from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.loader import parse_scenario, scenario_text
 from adcs_opt.sim import engine
-from adcs_opt.sim.onboard import AdcsSoftware, build_onboard, estimation_summary, onboard_frame
-from adcs_opt.sim.onboard_fsw import WheelMomentumSource, wheel_momentum_inputs
+from adcs_opt.sim.onboard_report import estimation_summary
 from adcs_opt.sim.results import to_frame
 from adcs_opt.sim.setup import build_simulation
 
@@ -66,34 +66,38 @@ def scenario_data(*, duration_s=600.0, sensors=None, estimation=None, rate=0.03)
     return data
 
 
-def _run(sim, ob, env):
-    res = engine.run(dataclasses.replace(sim, onboard=ob, environment=env))
+def _run(sim, env):
+    res = engine.run(dataclasses.replace(sim, environment=env))
     assert res.error is None, res.error
-    return res, onboard_frame(res.t_s, res.obc, ob.log_columns)
+    return res, to_frame(sim, res).reset_index()
+
+
+def _withheld(fsw):
+    """The same flight software with the filter's stored-momentum input withheld."""
+    est = fsw.block("est")
+    blind = FilterBlock(
+        est.estimator,
+        sigma_attitude_rad=est.sigma_attitude_rad,
+        sigma_second=est.sigma_second,
+        determination_sensors=est.determination_sensors,
+        start_from_truth=est.start_from_truth,
+        momentum=None,
+    )
+    return dataclasses.replace(fsw, blocks=tuple(blind if b is est else b for b in fsw.blocks))
 
 
 @pytest.fixture(scope="module")
 def runs():
     sc = parse_scenario(scenario_data(), name="tach")
-    sim = build_simulation(sc, compile=False)
+    sim = build_simulation(sc)
     cfg = EnvironmentConfig(atmosphere="none")
 
     def env(t, r, v):
         return evaluate_environment(t, r, v, epoch_utc=sc.simulation.epoch_utc, config=cfg)
 
-    ob = build_onboard(sc, sim.plant, compile=False)
-    withheld = AdcsSoftware(
-        dataclasses.replace(ob.spec, momentum=None),
-        plant=sim.plant,
-        obc_period_s=ob.T,
-        r0_I=ob.r0_I,
-        v0_I=ob.v0_I,
-        truth_prior=ob.truth_prior,
-        compile=False,
-    )
-    res, df = _run(sim, ob, env)
-    res_w, df_w = _run(sim, withheld, env)
-    return sim, ob, res, df, df_w
+    res, df = _run(sim, env)
+    _, df_w = _run(dataclasses.replace(sim, flight_software=_withheld(sim.flight_software)), env)
+    return sim, res, df, df_w
 
 
 def _rate_error(frame, df):
@@ -103,8 +107,9 @@ def _rate_error(frame, df):
 
 
 def test_momentum_from_the_tachometer_beats_withholding_it(runs):
-    sim, ob, res, df, df_w = runs
-    assert isinstance(ob.spec.estimator, AEKF) and ob.spec.uses_momentum
+    sim, res, df, df_w = runs
+    est = sim.flight_software.block("est")
+    assert isinstance(est.estimator, AEKF) and est.momentum is not None
     assert "est.h_wheels_B_x [N m s]" in df.columns and "est.h_wheels_B_x [N m s]" not in df_w.columns
     s, s_w = estimation_summary(df), estimation_summary(df_w)  # after 300 s
     # Measured (seed 3): mean 0.36 deg (p95 0.50) with the momentum, 9.7 deg (p95 13.2) without.
@@ -124,7 +129,7 @@ def test_momentum_from_the_tachometer_beats_withholding_it(runs):
 
 def test_onboard_momentum_matches_the_plant(runs):
     """The flight software's h_B = G J_w (Omega_meas + G^T omega_est) against the plant's h_dev_B."""
-    sim, ob, res, df, _ = runs
+    sim, res, df, _ = runs
     frame = to_frame(sim, res).reset_index()
     h_true = frame[[f"h_dev_B_{a} [N m s]" for a in "xyz"]].to_numpy()
     h_est = df[[f"est.h_wheels_B_{a} [N m s]" for a in "xyz"]].to_numpy()
@@ -143,7 +148,7 @@ def test_onboard_momentum_matches_the_plant(runs):
 
 def test_wheel_momentum_inputs_closed_form_and_casadi_parity():
     G = np.array([[1.0, 0.0, 0.6], [0.0, 1.0, 0.0], [0.0, 0.0, 0.8]])
-    src = WheelMomentumSource(tachometer="tach", G_B=G, J_rotor=J_W, command=slice(0, 3))
+    src = WheelMomentumSource(tachometer="tach", G_B=G, J_rotor=J_W, command="wheels.tau_cmd")
     speed, w, tau = np.array([200.0, -150.0, 30.0]), np.array([0.01, -0.02, 0.03]), np.array([1e-4, 0.0, -2e-4])
     out = wheel_momentum_inputs(src, speed, 1.0, w, tau)
     h_ref = sum(J_W * (speed[i] + G[:, i] @ w) * G[:, i] for i in range(3))
@@ -161,15 +166,15 @@ def test_wheel_momentum_inputs_closed_form_and_casadi_parity():
 def test_mekf_with_a_tachometer_logs_it_without_momentum_inputs():
     sc = parse_scenario(scenario_data(duration_s=5.0, estimation={"filter": "mekf"}), name="tach")
     sim = build_simulation(sc, compile=False)
-    ob = build_onboard(sc, sim.plant, compile=False)
-    assert ob.spec.momentum is not None and ob.spec.momentum.command == slice(0, 3)
-    assert not ob.spec.uses_momentum and "est.h_wheels_B_x [N m s]" not in ob.log_columns
-    assert "sensor.tach.speed_2 [rad/s]" in ob.log_columns
+    est = sim.flight_software.block("est")
+    assert est.momentum is None and "est.h_wheels_B_x [N m s]" not in sim.flight_software.log_columns
+    assert "sensor.tach.speed_2 [rad/s]" in sim.loop().columns
+    # The gyro drives the MEKF and the tachometer's held readings stay valid between samples.
+    assert set(sim.flight_software.block("sensing").held) == {"gyro", "tach"}
 
 
 def test_tachometer_period_must_be_a_multiple_of_the_obc_period():
     sensors = copy.deepcopy(SENSORS)
     sensors["wheel_tachometer"]["period_s"] = 1.5
-    sc = parse_scenario(scenario_data(sensors=sensors), name="tach")
     with pytest.raises(ScenarioError, match=r"sensors\.wheel_tachometer\.period_s.*multiple"):
-        build_onboard(sc, build_simulation(sc, compile=False).plant, compile=False)
+        parse_scenario(scenario_data(sensors=sensors), name="tach")

@@ -20,35 +20,37 @@ def _frame(n=5, est_error=np.nan):
     return pd.DataFrame(cols, index=pd.Index(t, name="t [s]"))
 
 
-def _sim(summary_extra):
-    return SimpleNamespace(metadata={"scenario": "x"}, onboard=SimpleNamespace(summary=lambda frame: summary_extra))
+def _sim():
+    return SimpleNamespace(metadata={"scenario": "x"})
 
 
 def _raw(n=5, error=None):
-    return SimpleNamespace(t_s=np.arange(n, dtype=float), wall_time_s=0.1, error=error)
+    return SimpleNamespace(
+        t_s=np.arange(n, dtype=float), wall_time_s=0.1, build_time_s=0.0, engine="compiled", error=error
+    )
 
 
 def test_a_nan_figure_marks_the_run_incomplete_and_names_the_figure():
     frame = _frame()
-    row = summarise(_sim({"mean_estimation_error_deg": float("nan")}), _raw(), frame).iloc[0]
+    row = summarise(_sim(), _raw(), frame).iloc[0]  # no valid estimate: a NaN mean error
     assert not row["completed"]
     assert "mean_estimation_error_deg" in row["incomplete_reason"]
 
 
 def test_a_finite_run_is_complete_without_a_reason():
-    row = summarise(_sim({"mean_estimation_error_deg": 0.3}), _raw(), _frame(est_error=0.01)).iloc[0]
+    row = summarise(_sim(), _raw(), _frame(est_error=0.01)).iloc[0]
     assert row["completed"] and row["incomplete_reason"] is None
 
 
 def test_an_engine_error_is_kept_beside_the_nan_figures():
-    row = summarise(_sim({"p95_estimation_error_deg": float("inf")}), _raw(error="diverged at t = 3 s"), _frame())
+    row = summarise(_sim(), _raw(error="diverged at t = 3 s"), _frame(est_error=np.inf))
     reason = row.iloc[0]["incomplete_reason"]
     assert not row.iloc[0]["completed"] and reason.startswith("diverged at t = 3 s;") and "p95_estimation" in reason
 
 
 def test_summary_json_never_says_completed_with_a_null_figure(tmp_path):
     frame = _frame()
-    summary = summarise(_sim({"mean_estimation_error_deg": float("nan")}), _raw(), frame)
+    summary = summarise(_sim(), _raw(), frame)
     SimulationResult(frame=frame, summary=summary, error=summary["incomplete_reason"].iloc[0]).write(tmp_path)
     data = json.loads((tmp_path / "summary.json").read_text())
     assert data["mean_estimation_error_deg"] is None and data["completed"] is False

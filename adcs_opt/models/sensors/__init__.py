@@ -1,6 +1,7 @@
 """Attitude and position sensors (seed section 8): discrete-time symbolic models with failure injection."""
 
 from adcs_opt.models.sensors.base import Sensor, SensorSample
+from adcs_opt.models.sensors.encoder import GimbalEncoder
 from adcs_opt.models.sensors.failures import FAILURE_MODES, FailureConfig, SensorParameterError
 from adcs_opt.models.sensors.gps import GPS
 from adcs_opt.models.sensors.gyro import Gyro
@@ -11,6 +12,7 @@ from adcs_opt.models.sensors.sun_sensors import CoarseSunSensors, FineSunSensor
 from adcs_opt.models.sensors.tachometer import WheelTachometer
 
 __all__ = [
+    "GimbalEncoder",
     "FAILURE_MODES",
     "GPS",
     "CoarseSunSensors",

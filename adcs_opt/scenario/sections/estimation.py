@@ -18,7 +18,7 @@ sensor give vector updates (references ``sun_I`` and ``nadir_I``), the magnetome
 (reference ``B_I``, its noise in tesla converted with the reference field strength), the star tracker
 a quaternion update, the gyro drives the MEKF or gives the AEKF rate updates. The wheel tachometer
 is no measurement update: it gives the AEKF's dynamics model the stored wheel momentum
-(:func:`adcs_opt.sim.onboard_fsw.wheel_momentum_inputs`); the loader requires it for AEKF + wheels.
+(:func:`adcs_opt.fsw.estimation.wheel_momentum_inputs`); the loader requires it for AEKF + wheels.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from adcs_opt.scenario.sections.environment import (
 from adcs_opt.scenario.sections.estimation import parse_estimation
 from adcs_opt.scenario.sections.montecarlo import parse_montecarlo
 from adcs_opt.scenario.sections.obc import parse_obc
+from adcs_opt.scenario.sections.pointing import parse_control, parse_guidance
 from adcs_opt.scenario.sections.power import build_power_components, parse_power
 from adcs_opt.scenario.sections.sensors import parse_sensors
 
@@ -34,6 +35,8 @@ SECTION_PARSERS: dict[str, Callable[[TableReader], Any]] = {
     "sensors": parse_sensors,
     "estimation": parse_estimation,
     "obc": parse_obc,
+    "guidance": parse_guidance,
+    "control": parse_control,
     "power": parse_power,
     "montecarlo": parse_montecarlo,
 }

@@ -11,6 +11,10 @@ failure keys, ``failure_bias`` in rad/s with one entry per wheel) measures the w
 ``[actuators.wheels]``: it is parsed into a :class:`TachometerConfig` and bound to the plant's wheel
 cluster by :func:`build_sensors` (the loader rejects it without ``[actuators.wheels]``).
 
+``[sensors.gimbal_encoder]`` (keys ``name`` ("enc"), ``period_s`` (0.1), ``sigma_deg`` (0.005, range
+[0, 10]), ``lsb_deg`` (0.0055, range [0, 10])) reads the gimbal angles of ``[actuators.cmg]`` for the
+CMG steering law (:class:`~adcs_opt.models.sensors.GimbalEncoder`).
+
 Ranges accepted at load (outside them the value is not a physical sensor, or later arithmetic would
 overflow or divide by zero):
 
@@ -45,6 +49,7 @@ from adcs_opt.models.sensors import (
     CoarseSunSensors,
     FailureConfig,
     FineSunSensor,
+    GimbalEncoder,
     Gyro,
     Magnetometer,
     NadirSensor,
@@ -99,6 +104,27 @@ class TachometerConfig:
 
 
 @dataclass(frozen=True)
+class EncoderConfig:
+    """Parsed ``[sensors.gimbal_encoder]`` (SI units); bound to the CMG cluster by :func:`build_sensors`."""
+
+    name: str = "enc"
+    period_s: float = 0.1
+    sigma_rad: float = GimbalEncoder.sigma_rad
+    lsb_rad: float = GimbalEncoder.lsb_rad
+
+    def bind(self, cmg) -> GimbalEncoder:
+        """The encoder of the CMG cluster ``cmg`` (a :class:`~adcs_opt.models.actuators.cmg_component.CMGCluster`)."""
+        return GimbalEncoder(
+            n_gimbals=cmg.geometry.n_cmg,
+            state_name=f"{cmg.name}.delta",
+            name=self.name,
+            period_s=self.period_s,
+            sigma_rad=self.sigma_rad,
+            lsb_rad=self.lsb_rad,
+        )
+
+
+@dataclass(frozen=True)
 class SensorsConfig:
     """The configured sensors (each already a validated, frozen Sensor description), by kind.
 
@@ -109,6 +135,7 @@ class SensorsConfig:
     sensors: tuple[Sensor, ...]
     kinds: tuple[str, ...]
     tachometer: TachometerConfig | None = None
+    encoder: EncoderConfig | None = None
 
     def by_kind(self, kind: str) -> Sensor | None:
         for k, s in zip(self.kinds, self.sensors):
@@ -261,6 +288,16 @@ def _tachometer(r: TableReader) -> TachometerConfig:
     return TachometerConfig(name=name, period_s=period, sigma_rad_s=sigma, lsb_rad_s=lsb, failure=failure)
 
 
+def _encoder(r: TableReader) -> EncoderConfig:
+    d = EncoderConfig()
+    return EncoderConfig(
+        name=r.string("name", d.name),
+        period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
+        sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0, le=10.0) * _DEG,
+        lsb_rad=r.number("lsb_deg", d.lsb_rad / _DEG, ge=0, le=10.0) * _DEG,
+    )
+
+
 _PARSERS = {
     "fine_sun": _fine_sun,
     "coarse_sun": _coarse_sun,
@@ -287,29 +324,43 @@ def parse_sensors(reader: TableReader) -> SensorsConfig:
     if sub is not None:
         tach = _tachometer(sub)
         sub.finish()
+    enc = None
+    sub = reader.table(ENCODER_KIND)
+    if sub is not None:
+        enc = _encoder(sub)
+        sub.finish()
     reader.finish()
-    names = [s.name for s in sensors] + ([tach.name] if tach is not None else [])
+    names = [s.name for s in sensors] + [c.name for c in (tach, enc) if c is not None]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ScenarioError(reader.key("name"), dupes, "sensor names must be unique")
-    return SensorsConfig(sensors=tuple(sensors), kinds=tuple(kinds), tachometer=tach)
+    return SensorsConfig(sensors=tuple(sensors), kinds=tuple(kinds), tachometer=tach, encoder=enc)
 
 
-def build_sensors(config: SensorsConfig, *, wheels: WheelCluster | None = None) -> tuple[Sensor, ...]:
+def build_sensors(config: SensorsConfig, *, wheels: WheelCluster | None = None, cmg=None) -> tuple[Sensor, ...]:
     """The Sensor objects for the simulator, in the order of :data:`SENSOR_KINDS`, then the wheel
-    tachometer bound to ``wheels`` (the plant's wheel cluster) when one is configured.
+    tachometer bound to ``wheels`` (the plant's wheel cluster) and the gimbal encoder bound to ``cmg``
+    (the plant's CMG cluster) when they are configured.
 
     Raises :class:`ScenarioError` for a tachometer without ``wheels`` or with a ``failure_bias`` whose
-    length is not the number of wheels.
+    length is not the number of wheels, or a gimbal encoder without ``cmg``.
     """
+    out = config.sensors
     tach = config.tachometer
-    if tach is None:
-        return config.sensors
-    key = f"sensors.{TACHOMETER_KIND}"
-    if wheels is None:
-        raise ScenarioError(key, tach.name, "a wheel tachometer needs [actuators.wheels] (the wheels it measures)")
-    try:
-        sensor = tach.bind(wheels)
-    except SensorParameterError as exc:
-        raise ScenarioError(f"{key}.failure_bias", list(tach.failure.bias), str(exc)) from exc
-    return config.sensors + (sensor,)
+    if tach is not None:
+        key = f"sensors.{TACHOMETER_KIND}"
+        if wheels is None:
+            raise ScenarioError(key, tach.name, "a wheel tachometer needs [actuators.wheels] (the wheels it measures)")
+        try:
+            out = out + (tach.bind(wheels),)
+        except SensorParameterError as exc:
+            raise ScenarioError(f"{key}.failure_bias", list(tach.failure.bias), str(exc)) from exc
+    if config.encoder is not None:
+        if cmg is None:
+            raise ScenarioError(
+                f"sensors.{ENCODER_KIND}",
+                config.encoder.name,
+                "a gimbal encoder needs [actuators.cmg] (the gimbals it reads)",
+            )
+        out = out + (config.encoder.bind(cmg),)
+    return out

@@ -1,0 +1,77 @@
+"""Actuator allocation blocks: the control torque ``ctrl.tau_B`` to device commands.
+
+* :class:`WheelTorqueAllocation`: minimum-norm distribution ``tau_w = -G_B^+ tau_B`` (seed eq. 59-60;
+  :func:`adcs_opt.control.steering.wheel_torque_distribution`) to ``cmd.<wheels>.tau_cmd``.
+* :class:`CMGSteering`: a CMG steering law of seed Table 2 (:data:`adcs_opt.control.steering.STEERING_LAWS`:
+  pseudo-inverse, singularity-robust, singularity-passing), ``h_dot_cmd = -tau_B`` on the cluster's
+  torque axes, normalised by the flywheel momentum, with the Jacobian at the gimbal angles read by
+  the gimbal encoder; rates clipped to the gimbal rate limit, to ``cmd.<cmg>.delta_dot_cmd``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.control.steering import STEERING_LAWS, singularity_measure, wheel_torque_distribution
+from adcs_opt.fsw.block import BlockStep, FswBlock, FswContext
+from adcs_opt.models.actuators.cmg import CMGGeometry
+from adcs_opt.models.plant import Signal
+
+
+class WheelTorqueAllocation(FswBlock):
+    """``tau_w = -D tau_B`` with the minimum-norm ``D = G_B^+`` (N x 3)."""
+
+    name = "alloc_wheels"
+    stage = "allocation"
+
+    def __init__(self, D, *, command: str = "wheels.tau_cmd"):
+        self.D = np.asarray(D, dtype=float)
+        self.commands = (command,)
+        self.logs = (Signal("tau_cmd", self.D.shape[0], "N m"),)
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        tau_w = wheel_torque_distribution(self.D, ctx.get("ctrl.tau_B", reader=self.name))
+        return BlockStep(publish={f"cmd.{self.commands[0]}": tau_w}, logs={"tau_cmd": tau_w})
+
+
+class CMGSteering(FswBlock):
+    """Gimbal-rate commands from a steering law (module docstring).
+
+    Parameters
+    ----------
+    geometry : the cluster's geometry (gimbal axes, flywheel momentum, torque axes, rate limit).
+    law : key of :data:`STEERING_LAWS`.
+    params : the law's parameters (``lambda0``, ``mu``, ``eps0``, ``omega``), as parsed from ``[actuators.cmg]``.
+    encoder : name of the gimbal encoder sensor (its ``delta`` output [rad]).
+    """
+
+    name = "alloc_cmg"
+    stage = "allocation"
+
+    def __init__(
+        self, geometry: CMGGeometry, *, law: str, params: dict, encoder: str, command: str = "cmg.delta_dot_cmd"
+    ):
+        if law not in STEERING_LAWS:
+            raise ValueError(f"CMGSteering.law = {law!r}; allowed: {sorted(STEERING_LAWS)}")
+        self.geometry, self.law, self.encoder = geometry, law, encoder
+        names = {"pseudo_inverse": (), "singularity_robust": ("lambda0", "mu")}.get(
+            law, ("lambda0", "mu", "eps0", "omega")
+        )
+        self.params = {k: float(params[k]) for k in names}
+        self.commands = (command,)
+        n = geometry.n_cmg
+        self.logs = (Signal("delta_dot_cmd", n, "rad/s"), Signal("singularity", 1, "-"))
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        g = self.geometry
+        delta = ctx.get(f"meas.{self.encoder}.delta", reader=self.name)
+        tau = ctx.get("ctrl.tau_B", reader=self.name)
+        Jr = bk.matmul(g.torque_axes_B.T, g.jacobian_function(delta)) / g.h_nominal
+        h_dot = bk.matmul(g.torque_axes_B.T, -tau) / g.h_nominal
+        rate = STEERING_LAWS[self.law](Jr, h_dot, ctx.t, **self.params)
+        rate = bk.clip(rate, -g.rate_max, g.rate_max)
+        return BlockStep(
+            publish={f"cmd.{self.commands[0]}": rate},
+            logs={"delta_dot_cmd": rate, "singularity": singularity_measure(Jr)},
+        )

@@ -1,0 +1,138 @@
+"""The flight-software block protocol: the on-board twin of :class:`~adcs_opt.models.plant.PlantComponent`.
+
+The on-board software (seed Figure 2, ADCS area) is a chain of blocks, run once per on-board
+computer tick in the order of :data:`STAGES`::
+
+    sensing -> obc -> determination -> estimation -> guidance -> control -> allocation
+
+Each block declares its discrete states, the bus signals it publishes and its logged signals as
+:class:`~adcs_opt.models.plant.Signal` s, and gives a symbolic :meth:`FswBlock.step`. Blocks talk through
+one flat *bus* of named expressions, with the naming scheme:
+
+``meas.<sensor>.<output>``
+    sensor outputs of this tick (held between samples; ``valid`` gated by freshness in ``sensing``);
+``ref.<name>``
+    on-board references in ECI (``ref.sun_I``, ``ref.B_I``, ``ref.r_I``, ``ref.v_I``, ``ref.nadir_I``);
+``att.<name>``
+    the attitude knowledge the control side uses (``att.q_BI``, ``att.omega_BI_B``, ``att.valid``);
+``target.<name>``
+    guidance output (``target.q_BI``, ``target.omega_BI_B`` [rad/s], body frame of the target);
+``ctrl.<name>``
+    control output (``ctrl.tau_B`` [N m] demanded of the momentum devices, ``ctrl.m_B`` [A m^2]);
+``held.<plant input>``
+    the command applied since the previous tick (what a filter that models the actuators sees);
+``cmd.<plant input>``
+    this tick's command of a plant input (``cmd.wheels.tau_cmd``), written by allocation blocks.
+
+Timing: a block sees everything published by the blocks before it in this tick, so a control law
+that uses this tick's estimate produces this tick's command, applied (zero-order hold) from this
+tick to the next. ``held.*`` is the previous tick's command.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from adcs_opt.errors import AdcsOptError
+from adcs_opt.models.plant import Signal
+
+#: Order in which the blocks of one tick run.
+STAGES = ("sensing", "obc", "determination", "estimation", "guidance", "control", "allocation")
+
+
+class FlightSoftwareError(AdcsOptError):
+    """An inconsistent flight-software chain (a block reads a signal nobody publishes, ...)."""
+
+
+@dataclass
+class FswContext:
+    """What a block sees at one tick: time, period and the bus (numpy or CasADi expressions)."""
+
+    t: Any  #: on-board time since the epoch [s]
+    dt: float  #: on-board computer period [s]
+    bus: dict[str, Any]
+
+    def get(self, key: str, *, reader: str = "block"):
+        """The bus signal ``key``; a missing one raises :class:`FlightSoftwareError` naming both."""
+        if key not in self.bus:
+            raise FlightSoftwareError(
+                f"{reader} reads {key!r}, which no earlier block publishes; bus: {sorted(self.bus)}"
+            )
+        return self.bus[key]
+
+    def group(self, prefix: str) -> dict[str, Any]:
+        """``{rest: value}`` of every bus key ``f"{prefix}.{rest}"`` (e.g. ``group("meas")``)."""
+        n = len(prefix) + 1
+        return {k[n:]: v for k, v in self.bus.items() if k.startswith(prefix + ".")}
+
+    def has(self, key: str) -> bool:
+        return key in self.bus
+
+
+@dataclass(frozen=True)
+class FswInitialConditions:
+    """What blocks may use to form their state at ``t = 0`` (never read after the first tick).
+
+    ``q_BI`` / ``omega_BI_B`` are the true initial attitude and rate, used only by a filter that
+    has no static determination to start from (it starts from the truth perturbed by its prior
+    sigmas, drawn from ``rng``); ``r_I`` / ``v_I`` the a-priori orbit state of the propagator.
+    """
+
+    r_I: np.ndarray
+    v_I: np.ndarray
+    q_BI: np.ndarray
+    omega_BI_B: np.ndarray
+    rng: np.random.Generator
+
+
+@dataclass
+class BlockStep:
+    """Result of one block at one tick.
+
+    Attributes
+    ----------
+    x_next : next value of the block's states (None for a block without states).
+    publish : ``{bus key: expression}`` added to (or, for ``meas.*``, overriding on) the bus.
+    logs : ``{log signal name: expression}`` for every signal of the block's ``logs``.
+    """
+
+    x_next: Any = None
+    publish: dict[str, Any] = field(default_factory=dict)
+    logs: dict[str, Any] = field(default_factory=dict)
+
+
+class FswBlock(ABC):
+    """Base class of flight-software blocks; subclasses set the class attributes and :meth:`step`.
+
+    A block is a pure description: :meth:`step` builds expressions with :mod:`adcs_opt.backend`
+    and has no side effects, so the same block runs in the compiled loop, is differentiated by
+    solvers and is emitted as C. ``name`` prefixes the block's log columns
+    (``f"{name}.{signal}"``); ``stage`` is one of :data:`STAGES`.
+    """
+
+    name: str = "block"
+    stage: str = "control"
+    states: tuple[Signal, ...] = ()
+    logs: tuple[Signal, ...] = ()
+    #: plant inputs this block commands (``cmd.<input>``); allocation blocks only
+    commands: tuple[str, ...] = ()
+
+    @property
+    def state_size(self) -> int:
+        return sum(s.size for s in self.states)
+
+    def initial_state(self, init: FswInitialConditions) -> np.ndarray:
+        """State at ``t = 0`` (zeros by default)."""
+        return np.zeros(self.state_size)
+
+    @abstractmethod
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        """One tick: read the bus through ``ctx``, return the next state, publications and logs."""
+
+    def log_signals(self) -> tuple[Signal, ...]:
+        """Log signals with their full column prefix ``f"{name}.{signal}"``."""
+        return tuple(Signal(f"{self.name}.{s.name}", s.size, s.unit, s.labels) for s in self.logs)

@@ -1,0 +1,172 @@
+"""The flight software: an ordered chain of :class:`~adcs_opt.fsw.block.FswBlock` s as one CasADi Function.
+
+``adcs_fsw(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``
+
+* ``y``: the stacked sensor outputs (:func:`adcs_opt.fsw.sensing.sensor_layouts` order), held
+  between samples by the simulator;
+* ``x_fsw = [held commands, states of each block in chain order]`` (:attr:`FlightSoftware.state_signals`);
+* ``u_cmd``: the command part of the plant input (the plant's non-noise inputs in order), zero for
+  an input no allocation block commands;
+* ``logs``: every block's logged signals (:attr:`FlightSoftware.log_signals`).
+
+This is the Function the simulator compiles into its loop and the C export emits: it sees the
+sensor outputs only, never the truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.fsw.block import STAGES, FlightSoftwareError, FswBlock, FswContext, FswInitialConditions
+from adcs_opt.models.plant import Signal
+
+
+def _size(signals) -> int:
+    return sum(s.size for s in signals)
+
+
+def columns_of(signals: Sequence[Signal]) -> list[str]:
+    """Table column names of a sequence of Signals (``Signal.column_names`` of each)."""
+    cols: list[str] = []
+    for s in signals:
+        cols += s.column_names()
+    return cols
+
+
+@dataclass(frozen=True)
+class FlightSoftware:
+    """A chain of blocks and the layout of its Function's vectors.
+
+    Attributes
+    ----------
+    blocks : the blocks, any order (they run sorted by :data:`~adcs_opt.fsw.block.STAGES`, stable).
+    measurements : ``(bus key without "meas.", size)`` of each entry block of ``y``, in order.
+    command_signals : the plant's command inputs (non-noise ``Plant.input_signals``), in order.
+    dt : on-board computer period [s].
+    """
+
+    blocks: tuple[FswBlock, ...]
+    measurements: tuple[tuple[str, int], ...]
+    command_signals: tuple[Signal, ...]
+    dt: float
+
+    def __post_init__(self):
+        bad = [b.name for b in self.blocks if b.stage not in STAGES]
+        if bad:
+            raise FlightSoftwareError(f"blocks {bad} have a stage outside {STAGES}")
+        ordered = tuple(sorted(self.blocks, key=lambda b: STAGES.index(b.stage)))
+        object.__setattr__(self, "blocks", ordered)
+        names = [b.name for b in ordered]
+        if len(set(names)) != len(names):
+            raise FlightSoftwareError(f"flight-software block names must be unique; got {names}")
+        known = {s.name for s in self.command_signals}
+        for b in ordered:
+            for c in b.commands:
+                if c not in known:
+                    raise FlightSoftwareError(
+                        f"block {b.name!r} commands plant input {c!r}; the plant's commands are {sorted(known)}"
+                    )
+
+    # ------------------------------------------------------------------ layout
+    @property
+    def n_measurements(self) -> int:
+        return sum(n for _, n in self.measurements)
+
+    @property
+    def n_commands(self) -> int:
+        return _size(self.command_signals)
+
+    @property
+    def state_signals(self) -> tuple[Signal, ...]:
+        held = tuple(Signal(f"held.{s.name}", s.size, s.unit, s.labels) for s in self.command_signals)
+        own = tuple(Signal(f"{b.name}.{s.name}", s.size, s.unit, s.labels) for b in self.blocks for s in b.states)
+        return held + own
+
+    @property
+    def n_states(self) -> int:
+        return _size(self.state_signals)
+
+    @property
+    def log_signals(self) -> tuple[Signal, ...]:
+        return tuple(s for b in self.blocks for s in b.log_signals())
+
+    @property
+    def log_columns(self) -> list[str]:
+        return columns_of(self.log_signals)
+
+    def block(self, name: str) -> FswBlock:
+        for b in self.blocks:
+            if b.name == name:
+                return b
+        raise KeyError(f"no flight-software block {name!r}; blocks: {[b.name for b in self.blocks]}")
+
+    # ------------------------------------------------------------------ evaluation
+    def initial_state(self, init: FswInitialConditions) -> np.ndarray:
+        """``x_fsw`` at ``t = 0``: zero held commands, then each block's initial state."""
+        parts = [np.zeros(self.n_commands)]
+        for b in self.blocks:
+            x0 = np.asarray(b.initial_state(init), dtype=float).ravel()
+            if x0.size != b.state_size:
+                raise FlightSoftwareError(
+                    f"block {b.name!r}: initial state has {x0.size} entries, states {b.state_size}"
+                )
+            parts.append(x0)
+        return np.concatenate(parts)
+
+    def step(self, t, x_fsw, y):
+        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick."""
+        bus = {}
+        i = 0
+        for key, n in self.measurements:
+            bus[f"meas.{key}"] = y[i] if n == 1 else y[i : i + n]
+            i += n
+        i = 0
+        for s in self.command_signals:
+            bus[f"held.{s.name}"] = x_fsw[i : i + s.size]
+            i += s.size
+        ctx = FswContext(t=t, dt=self.dt, bus=bus)
+        x_next, logs = [], []
+        for b in self.blocks:
+            xb = x_fsw[i : i + b.state_size]
+            i += b.state_size
+            st = b.step(ctx, xb)
+            for k in st.publish:
+                if k in bus and not k.startswith("meas."):
+                    raise FlightSoftwareError(f"block {b.name!r} publishes {k!r}, which an earlier block published")
+            bus.update(st.publish)
+            if b.state_size:
+                if st.x_next is None:
+                    raise FlightSoftwareError(f"block {b.name!r} declares {b.state_size} states but returned no x_next")
+                x_next.append(st.x_next)
+            for s in b.logs:
+                if s.name not in st.logs:
+                    raise FlightSoftwareError(f"block {b.name!r} declares log {s.name!r} but did not return it")
+                logs.append(st.logs[s.name])
+        u = []
+        for s in self.command_signals:
+            v = bus.get(f"cmd.{s.name}")
+            u.append(bk.zeros(s.size, like=t) if v is None else v)
+        u_cmd = bk.concat(*u) if u else bk.zeros(0, like=t)
+        return bk.concat(u_cmd, *x_next), u_cmd, (bk.concat(*logs) if logs else bk.zeros(0, like=t))
+
+    def function(self, name: str = "adcs_fsw") -> ca.Function:
+        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (SX, checked for free symbols)."""
+        t = ca.SX.sym("t")
+        x = ca.SX.sym("x_fsw", self.n_states)
+        y = ca.SX.sym("y", self.n_measurements)
+        x_next, u, logs = self.step(t, x, y)
+        f = ca.Function(
+            name, [t, x, y], [ca.SX(x_next), ca.SX(u), ca.SX(logs)], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"]
+        )
+        if f.has_free():
+            raise FlightSoftwareError(f"flight software has free symbols: {f.get_free()}")
+        sizes = (f.size1_out(0), f.size1_out(1), f.size1_out(2))
+        expect = (self.n_states, self.n_commands, _size(self.log_signals))
+        if sizes != expect:
+            raise FlightSoftwareError(f"flight-software output sizes {sizes} differ from the declared layout {expect}")
+        return f

@@ -1,0 +1,79 @@
+"""Control blocks: the torque (or dipole) the spacecraft asks of its actuators.
+
+:class:`QuaternionFeedback` is the quaternion feedback law of seed eq. 78-81 (Wie 2008 section 7.3;
+Wie, Weiss & Arapostathis 1989)::
+
+    q_e = q_BI (x) q_RI^-1,   omega_e = omega_BI_B - A(q_e) omega_RI_R
+    tau_B = -Kp sgn(q_e4) q_e,1:3 - Kd omega_e + omega_BI_B x (J omega_BI_B + h_B)
+
+with ``Kp = 2 wn^2 J`` and ``Kd = 2 zeta wn J``: about the target, ``theta ~ 2 q_e,1:3`` and each axis
+is the second-order system ``theta'' + 2 zeta wn theta' + wn^2 theta = 0``. Stability (stated
+condition, Wie, Weiss & Arapostathis 1989, Theorem 1): for a fixed target, with ``Kp = k J``
+(``k = 2 wn^2 > 0``) and ``Kd`` positive definite (``zeta > 0``), the Lyapunov function
+``V = omega^T J omega / (2 k) + (1 - q_e4)^2 + |q_e,1:3|^2`` (seed eq. 78) has
+``V_dot = -omega^T Kd omega / k <= 0``, so the closed loop is globally asymptotically stable about
+``q_e = +-[0, 0, 0, 1]``. The ``sgn(q_e4)`` factor takes the shorter of the two rotations. The gyroscopic term
+uses the stored momentum ``att.h_B`` when the estimator publishes it (else ``h_B = 0``).
+
+Publishes ``ctrl.tau_B`` [N m]; logs ``ctrl.tau_B`` and ``ctrl.pointing_error`` [rad] (the rotation
+angle between the estimated body frame and the target frame).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.fsw.block import BlockStep, FswBlock, FswContext
+from adcs_opt.models.attitude import quat_conj, quat_mul, quat_to_dcm
+from adcs_opt.models.plant import Signal
+
+
+def quaternion_error(q_BI, q_RI):
+    """``q_e = q_BI (x) q_RI^-1`` (body relative to target, scalar last)."""
+    return quat_mul(q_BI, quat_conj(q_RI))
+
+
+def error_angle(q_e):
+    """Rotation angle of an error quaternion [rad], in [0, pi], sign-independent."""
+    v = bk.norm(bk.vec(q_e[0], q_e[1], q_e[2]))
+    return 2.0 * bk.arctan2(v, bk.fabs(q_e[3]))
+
+
+class QuaternionFeedback(FswBlock):
+    """Quaternion feedback with gyroscopic compensation (module docstring).
+
+    Parameters
+    ----------
+    J_B : (3, 3) inertia the law is designed for [kg m^2].
+    natural_frequency_rad_s, damping_ratio : closed-loop ``wn`` [rad/s] and ``zeta`` [-] per axis.
+    """
+
+    name = "ctrl"
+    stage = "control"
+    logs = (Signal("tau_B", 3, "N m"), Signal("pointing_error", 1, "rad"))
+
+    def __init__(self, J_B, *, natural_frequency_rad_s: float, damping_ratio: float):
+        J = np.asarray(J_B, dtype=float)
+        if J.shape != (3, 3) or not np.all(np.isfinite(J)) or np.min(np.linalg.eigvalsh(0.5 * (J + J.T))) <= 0:
+            raise ValueError(f"QuaternionFeedback.J_B = {J_B!r}; expected a symmetric positive-definite 3 x 3")
+        for field, v in (("natural_frequency_rad_s", natural_frequency_rad_s), ("damping_ratio", damping_ratio)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"QuaternionFeedback.{field} = {v!r}; must be finite and > 0")
+        self.J_B = J
+        self.wn, self.zeta = float(natural_frequency_rad_s), float(damping_ratio)
+        self.Kp = 2.0 * self.wn**2 * J
+        self.Kd = 2.0 * self.zeta * self.wn * J
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        q = ctx.get("att.q_BI", reader=self.name)
+        w = ctx.get("att.omega_BI_B", reader=self.name)
+        q_e = quaternion_error(q, ctx.get("target.q_RI", reader=self.name))
+        w_e = w - bk.matmul(quat_to_dcm(q_e), ctx.get("target.omega_RI_R", reader=self.name))
+        sgn = bk.where(q_e[3] < 0, -1.0, 1.0)
+        e = sgn * bk.vec(q_e[0], q_e[1], q_e[2])
+        h = ctx.bus.get("att.h_B", 0.0 * w)
+        tau = -bk.matmul(self.Kp, e) - bk.matmul(self.Kd, w_e) + bk.cross(w, bk.matmul(self.J_B, w) + h)
+        # No command before the attitude is known.
+        tau = ctx.get("att.valid", reader=self.name) * tau
+        return BlockStep(publish={"ctrl.tau_B": tau}, logs={"tau_B": tau, "pointing_error": error_angle(q_e)})

@@ -1,0 +1,100 @@
+"""Static attitude determination block (seed 9.1): TRIAD, q-method, QUEST or FOAM from sun + field.
+
+The sun direction comes from the fine sun sensor when it has the sun, else from the coarse
+photodiodes (seed 15: "aided by 10 photodiodes"); the field from the magnetometer. The pair is
+valid when both sensors have a fresh valid sample and the two directions are at least
+:data:`MIN_PAIR_ANGLE_RAD` apart (TRIAD's second axis is undefined for parallel vectors).
+Publishes ``det.q_BI`` and ``det.valid``; logs the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.estimation.foam import foam
+from adcs_opt.estimation.qmethod import q_method
+from adcs_opt.estimation.quest import quest
+from adcs_opt.estimation.triad import triad
+from adcs_opt.fsw.block import BlockStep, FswBlock, FswContext
+from adcs_opt.models.plant import Signal
+
+#: Sun and field closer than this angle give no static attitude [rad].
+MIN_PAIR_ANGLE_RAD = float(np.deg2rad(5.0))
+
+
+def _as_quaternion(result):
+    """The quaternion of a determination result (the routines may return a named result with ``q_BI``)."""
+    return getattr(result, "q_BI", result)
+
+
+#: Wahba solvers by scenario name: ``(b (N, 3), r (N, 3), weights (N,)) -> q_BI``.
+WAHBA_SOLVERS = {"q_method": q_method, "quest": quest, "foam": foam}
+METHODS = ("triad", *WAHBA_SOLVERS)
+
+
+@dataclass(frozen=True)
+class SunSource:
+    """A sun sensor feeding the determination: its name and the direction 1-sigma assumed [rad]."""
+
+    sensor: str
+    sigma_rad: float
+
+
+class StaticDetermination(FswBlock):
+    """Attitude from one sun / magnetic-field pair at each tick.
+
+    Parameters
+    ----------
+    method : ``"triad" | "q_method" | "quest" | "foam"``.
+    sun_sources : sun sensors in order of preference (fine first).
+    magnetometer : name of the magnetometer.
+    magnetometer_sigma : ``B_I -> angular 1-sigma [rad]`` of the field direction (Wahba weights).
+    """
+
+    name = "det"
+    stage = "determination"
+    logs = (Signal("q_BI", 4, "-", ("1", "2", "3", "4")), Signal("valid", 1, "-"))
+
+    def __init__(self, method: str, *, sun_sources: tuple[SunSource, ...], magnetometer: str, magnetometer_sigma):
+        if method not in METHODS:
+            raise ValueError(f"determination method {method!r}; allowed: {METHODS}")
+        if not sun_sources:
+            raise ValueError("static determination needs at least one sun sensor")
+        self.method = method
+        self.sun_sources = tuple(sun_sources)
+        self.magnetometer = magnetometer
+        self.magnetometer_sigma = magnetometer_sigma
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        meas = ctx.group("meas")
+        r_B_I = ctx.get("ref.B_I", reader=self.name)
+        r_sun_I = ctx.get("ref.sun_I", reader=self.name)
+        mag = self.magnetometer
+        v_mag = meas[f"{mag}.valid"]
+        b_mag = bk.safe_normalize(meas[f"{mag}.B_B"])
+        r_mag = bk.safe_normalize(r_B_I)
+        b_sun, v_sun, sig_sun = 0.0, 0.0, 0.0
+        for src in reversed(self.sun_sources):
+            v = meas[f"{src.sensor}.valid"]
+            b_sun = v * bk.safe_normalize(meas[f"{src.sensor}.sun_B"]) + (1.0 - v) * b_sun
+            sig_sun = v * src.sigma_rad + (1.0 - v) * sig_sun
+            v_sun = bk.fmax(v, v_sun)
+        r_sun = bk.safe_normalize(r_sun_I)
+        sep = bk.norm(bk.cross(b_sun, b_mag))
+        valid = v_sun * v_mag * bk.where(sep >= float(np.sin(MIN_PAIR_ANGLE_RAD)), 1.0, 0.0)
+        if self.method == "triad":
+            q = triad(b_sun, b_mag, r_sun, r_mag)
+        else:
+            # Wahba weights 1/sigma^2 (M&C section 5.4).
+            sig_mag = self.magnetometer_sigma(r_B_I)
+            w_sun = 1.0 / bk.fmax(sig_sun, 1e-6) ** 2
+            w_mag = 1.0 / sig_mag**2
+            w = bk.vec(w_sun, w_mag) / (w_sun + w_mag)
+            b = bk.transpose(bk.hstack(b_sun, b_mag))
+            r = bk.transpose(bk.hstack(r_sun, r_mag))
+            q = WAHBA_SOLVERS[self.method](b, r, w)
+        q = bk.asvector(_as_quaternion(q))
+        return BlockStep(publish={"det.q_BI": q, "det.valid": valid}, logs={"q_BI": q, "valid": valid})
