@@ -22,6 +22,7 @@ def _package_error_classes():
             if (
                 inspect.isclass(obj)
                 and issubclass(obj, Exception)
+                and not issubclass(obj, Warning)
                 and obj.__module__ == module.__name__
                 and name not in NOT_INPUT_ERRORS
             ):
