@@ -86,7 +86,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=32)
     ap.add_argument("--duration", type=float, default=None, help="simulated time per run [s] (default: one orbit)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--batch-size", type=int, default=1, help="runs per dask task")
+    ap.add_argument("--batch-size", type=int, default=None, help="runs per dask task (default: chosen by measurement)")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -108,7 +108,7 @@ def main() -> None:
             results[label] = (res, mem)
 
     dur = next(iter(results.values()))[0].frame["simulated_s"].iloc[0]
-    print(f"Monte Carlo, ORCASat + dispersions: {args.runs} runs of {dur:.0f} s, batch size {args.batch_size}")
+    print(f"Monte Carlo, ORCASat + dispersions: {args.runs} runs of {dur:.0f} s")
     print(f"{'execution':<18} {'wall [s]':>9} {'aggregate RTF':>14} {'failed':>7} {'peak RSS tree [MB]':>19}")
     for label, (res, mem) in results.items():
         s = res.summary
@@ -129,6 +129,8 @@ def main() -> None:
     drop = [c for c in mc.TIMING_COLUMNS if c in f]
     same = serial.frame.drop(columns=drop).equals(cluster.frame.drop(columns=drop))
     print(f"identical rows serial vs LocalCluster: {same}")
+    cs = cluster.summary
+    print(f"dask task overhead {cs['task_overhead_s'] * 1e3:.1f} ms; runs per task used: {cs['batch_sizes']}")
     m = serial.summary["metrics"].get("mean_estimation_error_deg")
     if m:
         print(f"mean estimation error over the runs: mean {m['mean']:.3f} deg, std {m['std']:.3f}, p95 {m['p95']:.3f}")

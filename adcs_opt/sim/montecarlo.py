@@ -26,6 +26,15 @@ native Functions into the disk cache (``$ADCS_OPT_CACHE``); dispersed runs whose
 the nominal one (initial rates, attitude, inertia, noise seed: all enter as states, parameters or
 seeds) then load those libraries instead of compiling. A sensor-bias dispersion changes the sensor
 Function's constants, so each such run compiles its own (about 0.3 s for ORCASat's sensors).
+A run is built afresh (``build_simulation``): the public API has no way to change a built
+simulation's initial state, inertia or sensor constants, and with the libraries cached a build costs
+about 0.15 s (ORCASat).
+
+On a cluster, runs are sent in batches (one task: several runs, their rows returned together) whose
+size :class:`BatchTuner` chooses from two measurements: the round-trip cost of a dask task (measured
+at the start of the campaign, about 7-15 ms on two local workers) and the mean wall time of the runs
+finished so far; a batch keeps the task overhead under 1 % of its runs' time, and at most two tasks per
+worker are in flight.
 """
 
 from __future__ import annotations
@@ -423,12 +432,77 @@ def _execute_serial(scenario: Scenario, indices: Iterable[int], on_row: Callable
         on_row(run_one(scenario, i))
 
 
-def _execute_dask(scenario: Scenario, batches: list[list[int]], client, on_row: Callable[[dict], None]) -> None:
+def _noop(i: int) -> int:
+    return i
+
+
+def measure_task_overhead(client, n_tasks: int = 40) -> float:
+    """Round-trip cost of one dask task on ``client``'s cluster [s] (no-op tasks, all workers busy)."""
+    from distributed import wait
+
+    wait(client.submit(_noop, -1, pure=False))
+    t0 = time.perf_counter()
+    wait([client.submit(_noop, i, pure=False) for i in range(n_tasks)])
+    n_workers = max(1, len(client.scheduler_info()["workers"]))
+    return (time.perf_counter() - t0) * n_workers / n_tasks
+
+
+@dataclass
+class BatchTuner:
+    """Runs per dask task, chosen from measurements: the task overhead (measured once) and the mean
+    wall time of the runs finished so far. A batch is as small as keeps the overhead below
+    ``overhead_fraction`` of its runs' time, and never so large that fewer than two batches per
+    worker remain (load balance at the end). ``fixed`` overrides the choice."""
+
+    task_overhead_s: float
+    n_workers: int
+    fixed: int | None = None
+    overhead_fraction: float = 0.01
+    run_times_s: list[float] = field(default_factory=list)
+    sizes: list[int] = field(default_factory=list)
+
+    def observe(self, rows: list[dict]) -> None:
+        self.run_times_s += [r["run_wall_time_s"] for r in rows if "run_wall_time_s" in r]
+
+    def size(self, remaining: int) -> int:
+        if self.fixed is not None:
+            k = self.fixed
+        elif not self.run_times_s:
+            k = 1  # nothing measured yet
+        else:
+            mean_run = max(float(np.mean(self.run_times_s)), 1e-6)
+            k = math.ceil(self.task_overhead_s / (self.overhead_fraction * mean_run))
+            k = max(1, min(k, remaining // (2 * self.n_workers)))
+        k = max(1, min(k, remaining))
+        self.sizes.append(k)
+        return k
+
+
+def _execute_dask(
+    scenario: Scenario, todo: list[int], client, on_row: Callable[[dict], None], tuner: BatchTuner
+) -> None:
+    """Feed the runs to the cluster, at most two tasks per worker in flight (a killed campaign
+    loses only those), each task a batch sized by ``tuner``; rows are handed to ``on_row`` as
+    their task finishes."""
     from distributed import as_completed
 
     handle = client.scatter(scenario, broadcast=True)
-    futures = {client.submit(run_batch, handle, batch, pure=False): batch for batch in batches}
-    for fut in as_completed(futures):
+    queue = list(todo)
+    in_flight: dict[str, list[int]] = {}
+    pending = as_completed()
+
+    def submit() -> None:
+        k = tuner.size(len(queue))
+        batch = queue[:k]
+        del queue[:k]
+        fut = client.submit(run_batch, handle, batch, pure=False)
+        in_flight[fut.key] = batch
+        pending.add(fut)
+
+    while queue and len(in_flight) < 2 * tuner.n_workers:
+        submit()
+    for fut in pending:
+        batch = in_flight.pop(fut.key)
         try:
             rows = fut.result()
         except Exception as exc:  # noqa: BLE001 -- e.g. KilledWorker: the run crashed its worker repeatedly
@@ -439,10 +513,13 @@ def _execute_dask(scenario: Scenario, batches: list[list[int]], client, on_row: 
                     "completed": False,
                     "error": f"{type(exc).__name__}: {exc}",
                 }
-                for i in futures[fut]
+                for i in batch
             ]
+        tuner.observe(rows)
         for row in rows:
             on_row(row)
+        while queue and len(in_flight) < 2 * tuner.n_workers:
+            submit()
 
 
 def default_workers() -> int:
@@ -461,7 +538,7 @@ def run_campaign(
     scheduler: str | None = None,
     resume: bool = False,
     progress: bool = False,
-    batch_size: int = 1,
+    batch_size: int | None = None,
     source_text: str | None = None,
     duration_s: float | None = None,
 ) -> CampaignResult:
@@ -477,7 +554,8 @@ def run_campaign(
     scheduler : address of an existing dask scheduler (its workers must share ``out_dir``'s cache
         and have adcs_opt installed); rows are written by this process.
     resume : continue the campaign in ``out_dir``; without it a folder holding runs is refused.
-    batch_size : runs per dask task (1: rows arrive one by one, best load balance).
+    batch_size : runs per dask task; None (default): chosen by :class:`BatchTuner` from the measured
+        task overhead and run times.
     source_text : the scenario's TOML text, fingerprinting the campaign so that ``resume`` refuses
         another scenario (default: the scenario's repr).
     duration_s : overrides ``simulation.duration_s`` of every run.
@@ -487,7 +565,7 @@ def run_campaign(
     workers = default_workers() if workers is None else workers
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 1024:
         raise ScenarioError("--workers", workers, "must be a whole number between 1 and 1024 (1: serial)")
-    if not isinstance(batch_size, int) or batch_size < 1:
+    if batch_size is not None and (not isinstance(batch_size, int) or batch_size < 1):
         raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
     scenario = with_duration(scenario, duration_s)
     out = Path(out_dir)
@@ -545,7 +623,7 @@ def run_campaign(
 
     interrupted = False
     warm_up_s = None
-    cluster = client = None
+    cluster = client = tuner = None
     try:
         if todo:
             if mode == "serial":
@@ -573,8 +651,9 @@ def run_campaign(
                     )
                     client = Client(cluster)
                 warm_up_s = client.submit(warm_up, scenario, pure=False).result()
-                batches = [todo[k : k + batch_size] for k in range(0, len(todo), batch_size)]
-                _execute_dask(scenario, batches, client, on_row)
+                n_workers = max(1, len(client.scheduler_info()["workers"]))
+                tuner = BatchTuner(measure_task_overhead(client), n_workers, fixed=batch_size)
+                _execute_dask(scenario, todo, client, on_row, tuner)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -593,7 +672,8 @@ def run_campaign(
             "requested_runs": runs,
             "mode": mode,
             "workers": None if mode == "scheduler" else workers,
-            "batch_size": batch_size,
+            "task_overhead_s": tuner.task_overhead_s if tuner is not None else None,
+            "batch_sizes": sorted(set(tuner.sizes)) if tuner is not None else None,
             "warm_up_s": warm_up_s,
             "interrupted": interrupted,
         },

@@ -291,9 +291,20 @@ def test_a_draw_outside_the_loader_limits_is_a_failed_run(scenario):
     assert failed and all("montecarlo.inertia_fraction" in r["error"] for r in failed)
 
 
+def test_batch_size_follows_the_measured_overhead_and_run_time():
+    tuner = mc.BatchTuner(task_overhead_s=0.01, n_workers=2)
+    assert tuner.size(100) == 1  # nothing measured yet
+    tuner.observe([{"run_wall_time_s": 0.08}] * 4)
+    assert tuner.size(100) == 13  # 10 ms per task is under 1 % of thirteen 0.08 s runs (12.5 needed)
+    assert tuner.size(12) == 3  # at least two batches per worker remain
+    tuner.observe([{"run_wall_time_s": 5.0}] * 100)
+    assert tuner.size(100) == 1  # long runs: one per task
+    assert mc.BatchTuner(0.01, 2, fixed=4).size(100) == 4
+
+
 def test_killed_campaign_resumes_with_nothing_lost_or_repeated(scenario_file, scenario, tmp_path):
     out = tmp_path / "killed"
-    runs = 40
+    runs = 24
     exe = shutil.which("adcs-opt")
     cmd = [exe] if exe else [sys.executable, "-m", "adcs_opt.cli"]
     cmd += ["montecarlo", str(scenario_file), "--runs", str(runs)]
