@@ -87,3 +87,84 @@ def test_casadi_parity_and_errors():
     with pytest.raises(EclipseModelError, match="allowed"):
         illumination_fraction(np.ones(3), SUN, model="flat")
     assert to_numpy(f(np.array([7e6, 0, 0]), SUN)[0]) == pytest.approx(1.0)
+
+
+# ----------------------------------------------------------------------------- beta angle, events, fraction
+def test_beta_angle_matches_the_published_element_formula():
+    """Rickman (NASA, 2014, "Introduction to Orbital Mechanics and Spacecraft Attitudes for Thermal
+    Engineers"): sin(beta) = cos(G) sin(raan) sin(i) - sin(G) cos(eps) cos(raan) sin(i) + sin(G) sin(eps) cos(i),
+    G the ecliptic longitude of the sun and eps the obliquity."""
+    from adcs_opt.models.environment.eclipse import beta_angle
+
+    rng = np.random.default_rng(3)
+    eps = np.deg2rad(23.44)
+    for _ in range(20):
+        G, raan, inc = rng.uniform(0, 2 * np.pi), rng.uniform(0, 2 * np.pi), rng.uniform(0, np.pi)
+        sun = AU_M * np.array([np.cos(G), np.cos(eps) * np.sin(G), np.sin(eps) * np.sin(G)])
+        r, v, _ = circular_orbit(7e6, inc, raan, np.array([0.0, 1000.0]))
+        ref = np.arcsin(
+            np.cos(G) * np.sin(raan) * np.sin(inc)
+            - np.sin(G) * np.cos(eps) * np.cos(raan) * np.sin(inc)
+            + np.sin(G) * np.sin(eps) * np.cos(inc)
+        )
+        assert np.allclose(beta_angle(r, v, sun), ref, atol=1e-12)  # constant along the orbit
+
+
+@pytest.mark.parametrize("beta_deg", [0.0, 30.0, 60.0])
+def test_eclipse_fraction_brackets_the_cylindrical_closed_form(beta_deg):
+    """Closed form of the cylindrical shadow for a circular orbit at altitude h (Rickman 2014):
+    f = acos(sqrt(h^2 + 2 R h) / ((R + h) cos beta)) / pi. The conical umbra is shorter and the penumbra
+    longer; the cylinder's edge (the sun's centre on the Earth's limb) lies midway between them."""
+    from adcs_opt.models.environment.eclipse import eclipse_events, eclipse_fraction
+
+    h = 400e3
+    a = R_EARTH_M + h
+    n = np.sqrt(MU_EARTH_M3_S2 / a**3)
+    t = np.linspace(0.0, 2 * np.pi / n, 556)  # one period, ~10 s samples
+    beta = np.deg2rad(beta_deg)
+    r, _, _ = circular_orbit(a, np.pi / 2, 0.0, t)  # orbit in the x-z plane, angular momentum along -y
+    sun = AU_M * np.array([np.cos(beta), -np.sin(beta), 0.0])
+    closed = np.arccos(np.sqrt(h * h + 2 * R_EARTH_M * h) / (a * np.cos(beta))) / np.pi
+    f_umbra = eclipse_fraction(t, r, sun)
+    f_pen = eclipse_fraction(t, r, sun, shadow="penumbra")
+    assert f_umbra < closed < f_pen
+    assert abs(0.5 * (f_umbra + f_pen) - closed) < 5e-5  # measured <= 1.5e-5 (0.08 s of a 92.6 min orbit)
+    ev = eclipse_events(t, r, sun)
+    assert len(ev.umbra_entry_s) == len(ev.umbra_exit_s) == 1
+    # penumbra crossings last ~8 s in LEO at beta = 0 (the sun's 0.53 deg at the orbit rate), longer when grazing
+    assert 8.0 < ev.umbra_entry_s[0] - ev.penumbra_entry_s[0] < 8.3 / np.cos(beta) ** 1.5
+    assert ev.penumbra_entry_s[0] < ev.umbra_entry_s[0] < ev.umbra_exit_s[0] < ev.penumbra_exit_s[0]
+
+
+def test_eclipse_events_agree_with_illumination_fraction():
+    """The crossings bound where the same conical model (illumination_fraction) leaves 1 and reaches 0."""
+    from adcs_opt.models.environment.eclipse import eclipse_events
+
+    a = R_EARTH_M + 500e3
+    t = np.arange(0.0, 6000.0, 10.0)
+    r, _, n = circular_orbit(a, 0.9, 0.3, t)
+    ev = eclipse_events(t, r, SUN)
+    for t_in, level in ((ev.penumbra_entry_s[0], 1.0), (ev.umbra_entry_s[0], 0.0)):
+        fine = np.array([t_in - 0.02, t_in + 0.02])
+        rf, _, _ = circular_orbit(a, 0.9, 0.3, fine)
+        f = illumination_fraction(rf, SUN)
+        if level == 1.0:
+            assert f[0] == 1.0 and f[1] < 1.0
+        else:
+            assert f[0] > 0.0 and f[1] == 0.0
+
+
+def test_eclipse_fraction_of_the_orcasat_orbit_and_bad_input():
+    from adcs_opt.models.environment.eclipse import EclipseInputError, eclipse_fraction
+
+    a = 6768.24e3
+    n = np.sqrt(MU_EARTH_M3_S2 / a**3)
+    t = np.arange(0.0, 2 * np.pi / n, 5.0)
+    r, _, _ = circular_orbit(a, np.deg2rad(51.64), np.deg2rad(117.76), t)
+    s = sun_position_eci(dt.datetime(2022, 1, 1, 19))
+    f = eclipse_fraction(t, r, s)
+    assert 0.3 < f < 0.4  # ~35 min of a 92 min orbit at this beta angle
+    with pytest.raises(EclipseInputError, match="increasing"):
+        eclipse_fraction(t[::-1], r, s)
+    with pytest.raises(EclipseInputError, match="shadow = 'full'"):
+        eclipse_fraction(t, r, s, shadow="full")
