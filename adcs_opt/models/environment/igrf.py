@@ -221,6 +221,35 @@ def _spherical_of_ecef(r_E):
     return r, z / r, rho / r, cos_phi, sin_phi
 
 
+def igrf_spherical(r_m, colatitude_rad, longitude_rad, date, *, degree: int = IGRF_MAX_DEGREE) -> SphericalField:
+    """IGRF-14 field in geocentric spherical components ``(B_r, B_theta, B_phi)`` [T].
+
+    The geocentric entry point of the synthesis (the form of the IGRF reference programs and of
+    ``ppigrf.igrf_gc``), in SI: radius in metres rather than km.
+
+    Parameters
+    ----------
+    r_m : geocentric radius [m] (scalar, numpy array or CasADi symbol).
+    colatitude_rad : geocentric colatitude ``theta`` in ``[0, pi]`` [rad].
+    longitude_rad : east longitude ``phi`` [rad].
+    date : a ``datetime`` (naive = UTC) or a decimal year (:func:`decimal_year`).
+    degree : truncation degree, 1..13.
+
+    Returns
+    -------
+    :class:`SphericalField` with ``B_r`` (radial, up), ``B_theta`` (south), ``B_phi`` (east) [T].
+    """
+    year = decimal_year(date) if isinstance(date, _dt.datetime) else date
+    coeffs = gauss_coefficients(year, degree=degree)
+    if not bk.is_symbolic(r_m, colatitude_rad, longitude_rad):
+        r_m = np.asarray(r_m, dtype=float)
+        if np.any(r_m <= 0.0):
+            raise IgrfInputError(f"igrf_spherical: r_m = {r_m!r}; allowed: a geocentric radius > 0 [m]")
+    return synthesize_spherical(
+        r_m, bk.cos(colatitude_rad), bk.sin(colatitude_rad), bk.cos(longitude_rad), bk.sin(longitude_rad), coeffs
+    )
+
+
 def igrf_ecef(r_E, decimal_year_value, *, degree: int = IGRF_MAX_DEGREE):
     """IGRF-14 flux density in ECEF components, ``B_E`` (3, ...) [T], at ECEF positions ``r_E`` [m].
 

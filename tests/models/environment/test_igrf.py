@@ -149,3 +149,35 @@ def test_errors():
         igrf_ecef(np.array([7e6, 0, 0]), 2031.0)
     with pytest.raises(IgrfInputError, match="decimal_year"):
         gauss_coefficients(float("nan"))
+
+
+# ----------------------------------------------------------------------------- geocentric entry point (issue 15)
+def test_igrf_spherical_matches_ppigrf_igrf_gc():
+    """Independent implementation: ppigrf.igrf_gc (km, degrees, nT) at 500 random points and three dates."""
+    from adcs_opt.models.environment import igrf_spherical
+
+    rng = np.random.default_rng(17)
+    r = rng.uniform(6.4e6, 7.5e6, 500)
+    th = np.arccos(rng.uniform(-1.0, 1.0, 500))
+    ph = rng.uniform(-np.pi, np.pi, 500)
+    for date in (dt.datetime(2005, 3, 1), dt.datetime(2022, 1, 1, 19), dt.datetime(2028, 6, 30)):
+        f = igrf_spherical(r, th, ph, date)
+        Br, Bt, Bp = (np.ravel(b) for b in ppigrf.igrf_gc(r / 1e3, np.degrees(th), np.degrees(ph), date))
+        err = np.max(np.abs(np.stack([f.B_r, f.B_theta, f.B_phi]) * 1e9 - np.stack([Br, Bt, Bp])))
+        assert err < 1.0, f"max |igrf_spherical - ppigrf| = {err:.3f} nT"  # measured <= 0.1 nT
+        # the decimal-year form gives the same field
+        g = igrf_spherical(r, th, ph, decimal_year(date))
+        assert np.allclose(g.B_r, f.B_r, rtol=0, atol=1e-18)
+
+
+def test_igrf_spherical_casadi_parity_and_bad_radius():
+    from adcs_opt.models.environment import igrf_spherical
+
+    r, th, ph = ca.SX.sym("r"), ca.SX.sym("th"), ca.SX.sym("ph")
+    s = igrf_spherical(r, th, ph, 2026.3, degree=10)
+    f = ca.Function("f", [r, th, ph], [s.B_r, s.B_theta, s.B_phi])
+    ref = igrf_spherical(6.9e6, 1.1, -0.4, 2026.3, degree=10)
+    out = [float(x) for x in f(6.9e6, 1.1, -0.4)]
+    assert np.allclose(out, [ref.B_r, ref.B_theta, ref.B_phi], rtol=1e-12, atol=1e-18)
+    with pytest.raises(IgrfInputError, match="r_m"):
+        igrf_spherical(-1.0, 1.0, 0.0, 2026.0)
