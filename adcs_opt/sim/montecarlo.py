@@ -39,12 +39,15 @@ worker are in flight.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -522,6 +525,19 @@ def _execute_dask(
             submit()
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT inside the block (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def default_workers() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -658,10 +674,12 @@ def run_campaign(
         interrupted = True
     finally:
         bar.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        with _sigint_ignored():  # a second Ctrl-C must not cut the clean-up and the summary short
+            for part in (client, cluster):
+                if part is not None:
+                    # Workers interrupted with us (Ctrl-C reaches the whole process group) may be gone.
+                    with contextlib.suppress(OSError, RuntimeError, TimeoutError):
+                        part.close()
     frame = read_runs(out)
     summary = summarise_campaign(
         frame,
