@@ -347,6 +347,35 @@ def test_killed_campaign_resumes_with_nothing_lost_or_repeated(scenario_file, sc
     assert frame.loc[k, "seed"] == row["seed"]
 
 
+def test_a_killed_worker_loses_no_run(scenario_file, tmp_path):
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "worker_killed"
+    runs = 16
+    exe = shutil.which("adcs-opt")
+    cmd = [exe] if exe else [sys.executable, "-m", "adcs_opt.cli"]
+    cmd += ["montecarlo", str(scenario_file), "--runs", str(runs), "--duration", str(DURATION_S)]
+    cmd += ["--workers", "2", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while len(mc.completed_indices(out)) < 2:
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        workers = [
+            p
+            for p in psutil.Process(proc.pid).children(recursive=True)
+            if "spawn_main" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())
+        ]
+        assert workers, "no dask worker process found"
+        workers[0].kill()  # SIGKILL one worker mid-campaign: its nanny restarts it, dask reruns its task
+        assert proc.wait(timeout=180) == 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    frame = mc.read_runs(out)
+    assert list(frame["run"]) == list(range(runs)) and frame["completed"].all()
+
+
 def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path):
     for argv, word in [
         (["--runs", "0"], "--runs"),
