@@ -15,7 +15,9 @@ then in [rad/s].
   ``e_i = eps0 sin(omega t + phi_i)`` (Wie, "Singularity escape/avoidance steering logic for
   control moment gyro systems", AIAA GNC 2003 / JGCD 28(5) 2005); for a 2-D torque space the
   single off-diagonal is ``e1``; for 1-D it reduces to the SR inverse.
-* Singularity measure ``m = sqrt(det(J J^T))``.
+* Singularity measure ``m = sqrt(det(J J^T))``: defined with the CMG models
+  (:mod:`adcs_opt.models.actuators.cmg_singularity`, beside the singular direction and the
+  elliptic/hyperbolic classification) and re-exported here.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import math
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.models.actuators.cmg_singularity import singularity_measure  # noqa: F401  (re-exported)
 
 
 def _gram(J):
@@ -33,11 +36,6 @@ def _gram(J):
 
 def _k(J) -> int:
     return int(J.shape[0])
-
-
-def singularity_measure(J):
-    """``m = sqrt(det(J J^T))`` (0 at a singular configuration); guarded against round-off < 0."""
-    return bk.sqrt(bk.fmax(bk.det(_gram(J)), 0.0))
 
 
 def pseudo_inverse_steering(J, h_dot_cmd, *, eps: float = 1e-12):
