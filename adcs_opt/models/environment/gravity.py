@@ -2,24 +2,44 @@
 
 ``tau_B = 3 mu / |r|^5 r_B x (J r_B) = 3 mu / |r|^3 r_hat_B x (J r_hat_B)``
 (Markley & Crassidis eq. 3.155; Wie section 6.4), with ``r_B`` the spacecraft position from the
-Earth's centre in body components (numpy ``(3,)`` / ``(3, N)`` or CasADi).
+Earth's centre in body components (numpy ``(3,)`` / ``(3, N)`` or CasADi), or equivalently the
+inertial position ``r_I`` and the attitude ``q_BI`` (``r_B = A(q_BI) r_I``).
 """
 
 from __future__ import annotations
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import MU_EARTH_M3_S2
+from adcs_opt.errors import AdcsOptError
 
 
-def gravity_gradient_torque(r_B, J, *, mu: float = MU_EARTH_M3_S2):
+class GravityGradientInputError(AdcsOptError):
+    """The position is given neither or both ways (``r_B``, or ``r_I`` with ``q_BI``)."""
+
+
+def gravity_gradient_torque(r_B=None, J=None, *, r_I=None, q_BI=None, mu: float = MU_EARTH_M3_S2):
     """Gravity-gradient torque [N m] in body components.
 
     Parameters
     ----------
     r_B : (3,) or (3, N) position of the spacecraft relative to the Earth's centre, body frame [m].
     J : (3, 3) inertia about the centre of mass, body frame [kg m^2].
+    r_I, q_BI : instead of ``r_B``: the position in the I frame [m] and the attitude quaternion
+        (scalar last; a single attitude, so ``r_I`` is (3,)): ``r_B = A(q_BI) r_I``.
     mu : gravitational parameter [m^3/s^2].
     """
+    if J is None:
+        raise GravityGradientInputError("gravity_gradient_torque: J (the (3, 3) inertia [kg m^2]) is required")
+    if (r_B is None) == (r_I is None and q_BI is None):
+        raise GravityGradientInputError(
+            "gravity_gradient_torque: give either r_B, or r_I together with q_BI (r_B = A(q_BI) r_I)"
+        )
+    if r_B is None:
+        if r_I is None or q_BI is None:
+            raise GravityGradientInputError("gravity_gradient_torque: r_I and q_BI go together")
+        from adcs_opt.models.attitude import quat_to_dcm
+
+        r_B = bk.matmul(quat_to_dcm(q_BI), r_I)
     # Guard |r| >= 1 m: keeps the expression (and its derivatives) finite for a zero environment vector.
     r2 = bk.fmax(bk.dot(r_B, r_B), 1.0)
     return 3.0 * mu / (r2 * r2 * bk.sqrt(r2)) * bk.cross(r_B, bk.matmul(J, r_B))

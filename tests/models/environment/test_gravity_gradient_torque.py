@@ -50,3 +50,26 @@ def test_batched_and_casadi_parity():
     rr = 6.8e6 * np.array([0.0, np.sin(th), np.cos(th)])
     tau = gravity_gradient_torque(rr, Jd)
     assert tau[0] == pytest.approx(1.5 * MU_EARTH_M3_S2 / 6.8e6**3 * (0.008 - 0.007) * np.sin(2 * th), rel=1e-12)
+
+
+def test_attitude_form_equals_the_body_position_form_and_bad_calls():
+    """``gravity_gradient_torque(J=J, r_I=r, q_BI=q)`` is the same torque as with ``r_B = A(q_BI) r_I``;
+    numpy and CasADi."""
+    from adcs_opt.models.attitude import quat_to_dcm
+    from adcs_opt.models.environment.gravity import GravityGradientInputError
+
+    rng = np.random.default_rng(12)
+    J = np.array([[0.003, 1e-4, 0.0], [1e-4, 0.007, 2e-4], [0.0, 2e-4, 0.008]])
+    for _ in range(5):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        r = rng.normal(size=3) * 7e6
+        ref = gravity_gradient_torque(quat_to_dcm(q) @ r, J)
+        assert np.allclose(gravity_gradient_torque(J=J, r_I=r, q_BI=q), ref, rtol=1e-13, atol=0)
+    qs, rs = ca.SX.sym("q", 4), ca.SX.sym("r", 3)
+    f = ca.Function("gg", [qs, rs], [gravity_gradient_torque(J=J, r_I=rs, q_BI=qs)])
+    assert np.allclose(np.array(f(q, r)).ravel(), ref, rtol=1e-13, atol=0)
+    with pytest.raises(GravityGradientInputError, match="either r_B, or r_I together with q_BI"):
+        gravity_gradient_torque(r, J, r_I=r, q_BI=q)
+    with pytest.raises(GravityGradientInputError, match="r_I and q_BI go together"):
+        gravity_gradient_torque(J=J, r_I=r)
