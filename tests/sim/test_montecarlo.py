@@ -3,6 +3,7 @@ LocalCluster, failing runs recorded (adcs_opt.scenario.sections.montecarlo, adcs
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -182,9 +183,7 @@ def test_draws_depend_on_the_run_index_alone(scenario):
     # Removing a dispersion leaves the other quantities' draws unchanged (one stream per quantity).
     cfg = scenario.sections["montecarlo"]
     fewer = type(cfg)(seed=cfg.seed, noise_seed=cfg.noise_seed, dispersions=cfg.dispersions[1:])
-    other = mc.draw_run(
-        type(scenario)(**{**scenario.__dict__, "sections": {**scenario.sections, "montecarlo": fewer}}), 5
-    )
+    other = mc.draw_run(dataclasses.replace(scenario, sections={**scenario.sections, "montecarlo": fewer}), 5)
     assert other.seed == a.seed
     assert np.array_equal(other.draws["inertia_fraction"], a.draws["inertia_fraction"])
 
@@ -210,6 +209,45 @@ def test_dispersed_values_are_applied_and_physical(scenario):
     )
     # The nominal scenario is untouched.
     assert scenario.sections["sensors"].by_kind("gyro").initial_bias is None
+
+
+def test_the_dispersions_act_in_the_simulation(scenario):
+    from adcs_opt.sim.engine import run
+    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.setup import build_simulation
+
+    short = mc.with_duration(scenario, 5.0)
+    draws = {
+        "initial_rate_deg_s": np.array([1.0, -2.0, 3.0]),
+        "initial_attitude_deg": np.array([10.0, 0.0, 0.0]),
+        "magnetometer_bias_nT": np.array([5000.0, 0.0, 0.0]),
+        "gyro_bias_deg_s": np.array([5.0, 0.0, 0.0]),
+    }
+    frames = {}
+    for label, d in (("nominal", {}), ("dispersed", draws)):
+        sc, _ = mc.dispersed_scenario(short, mc.RunDraw(index=0, seed=7, draws=d))
+        sim = build_simulation(sc)
+        frames[label] = make_result(sim, run(sim)).frame
+    nom, dis = frames["nominal"], frames["dispersed"]
+    w0 = dis[[f"omega_BI_B_{a} [rad/s]" for a in "xyz"]].iloc[0].to_numpy()
+    np.testing.assert_allclose(w0, scenario.initial_state.omega_BI_B + np.radians([1.0, -2.0, 3.0]), rtol=1e-12)
+    q0 = dis[[c for c in dis.columns if c.startswith("q_BI_")]].iloc[0].to_numpy()
+    from adcs_opt.models.attitude import attitude_error_angle
+
+    assert np.degrees(float(attitude_error_angle(q0, scenario.initial_state.q))) == pytest.approx(10.0, rel=1e-9)
+    # Sensor biases: the same seed, so the same noise; the readings differ by the bias (magnetometer
+    # to its 5 nT quantisation; gyro within the nominal run's random turn-on bias, 1-sigma 0.1 deg/s).
+    # Compare with the nominal run started from the dispersed state: only the biases differ.
+    sc_state, _ = mc.dispersed_scenario(
+        short, mc.RunDraw(index=0, seed=7, draws={k: draws[k] for k in ("initial_rate_deg_s", "initial_attitude_deg")})
+    )
+    sim = build_simulation(sc_state)
+    ref = make_result(sim, run(sim)).frame
+    dB = (dis["sensor.mag.B_B_x [T]"] - ref["sensor.mag.B_B_x [T]"]).to_numpy()
+    assert np.all(np.abs(dB - 5000e-9) <= 5.01e-9)
+    dw = np.degrees((dis["sensor.gyro.omega_B_x [rad/s]"] - ref["sensor.gyro.omega_B_x [rad/s]"]).to_numpy())
+    assert np.all(np.abs(dw - 5.0) < 0.5)
+    assert not nom.equals(dis)
 
 
 def test_a_run_is_reproducible_from_its_index_alone(scenario):
@@ -278,14 +316,8 @@ def test_a_draw_outside_the_loader_limits_is_a_failed_run(scenario):
     # inequality (not reachable through the loader, which checks the corners of the bounds) fails some draws.
     row = mc.run_one(scenario, 0)
     assert row["completed"] and row["error"] is None
-    bad = type(scenario)(
-        **{
-            **scenario.__dict__,
-            "spacecraft": type(scenario.spacecraft)(
-                mass_kg=3.6, inertia_B=np.diag([0.003, 0.005, 0.008]), parasitic_dipole_B=np.zeros(3)
-            ),
-        }
-    )  # on the triangle-inequality edge: a +5 % third moment breaks it
+    edge = dataclasses.replace(scenario.spacecraft, inertia_B=np.diag([0.003, 0.005, 0.008]))
+    bad = dataclasses.replace(scenario, spacecraft=edge)  # on the triangle-inequality edge: +5 % on I3 breaks it
     rows = [mc.run_one(bad, i) for i in range(6)]
     failed = [r for r in rows if not r["completed"]]
     assert failed and all("montecarlo.inertia_fraction" in r["error"] for r in failed)
