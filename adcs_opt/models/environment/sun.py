@@ -6,9 +6,10 @@ The algorithm gives the geocentric position of the sun in the **mean-of-date** e
 (its mean longitude includes the annual aberration, so the direction is the apparent one); it is
 rotated into the ``I`` frame (GCRS, J2000 axes) by the IAU-76 precession
 (:func:`adcs_opt.models.frames.precession_dcm_MI`, Vallado eq. 3-89). Against the JPL DE421
-ephemeris (skyfield, apparent geocentric direction) the result is within 0.006 deg over 2020-2030
-(tests/models/environment/test_sun.py). Written against :mod:`adcs_opt.backend`, so the Julian
-date may be a float, a numpy array or a CasADi symbol (on-board model).
+ephemeris (skyfield, apparent geocentric direction) the result is within 0.0066 deg over 2022 and
+0.0097 deg in the worst year of 2020-2029 (tests/models/environment/test_sun.py). Written against
+:mod:`adcs_opt.backend`, so the Julian date may be a float, a numpy array or a CasADi symbol
+(on-board model).
 """
 
 from __future__ import annotations
