@@ -2,14 +2,16 @@
 
 The shipped ORCASat scenario (one orbit by default) with the dispersion table of the README's
 "Monte Carlo campaigns" section appended (initial rates and attitude, inertia, gyro turn-on bias,
-magnetometer bias, per-run noise seeds), run as a campaign twice: in-process (``workers=1``) and on a
+per-run noise seeds; with ``--magnetometer-bias`` also the magnetometer bias, which makes every run
+compile its own closed loop), run as a campaign twice: in-process (``workers=1``) and on a
 ``distributed.LocalCluster`` of ``--workers`` single-threaded processes. Prints, side by side, the
 aggregate real-time factor of each (total simulated time over the campaign's wall time, cluster
 start-up included), their ratio, the split of a run's wall time between the engine and the rest
 (build, summary), the peak resident memory of the campaign (the process tree: this process and its
 dask workers, sampled every 0.1 s), and checks that both executions give identical rows.
 
-    python benchmarks/bench_montecarlo.py [--runs 32] [--duration S] [--workers 2] [--batch-size 1]
+    python benchmarks/bench_montecarlo.py [--runs 32] [--duration S] [--workers 2] [--batch-size K]
+                                          [--magnetometer-bias]
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import psutil
 
 from adcs_opt.scenario import load_scenario, scenario_text
 from adcs_opt.sim import montecarlo as mc
+from adcs_opt.sim.engine import run
+from adcs_opt.sim.setup import build_simulation
 
 DISPERSIONS = """
 [montecarlo]
@@ -41,13 +45,15 @@ bounds = [-30.0, 30.0]
 distribution = "uniform"
 bounds = [-0.05, 0.05]
 
-[montecarlo.magnetometer_bias_nT]
-distribution = "normal"
-sigma = 200.0
-
 [montecarlo.gyro_bias_deg_s]
 distribution = "normal"
 sigma = 0.1
+"""
+#: With --magnetometer-bias: this dispersion changes constants of the compiled loop (one compile per run).
+MAGNETOMETER_BIAS = """
+[montecarlo.magnetometer_bias_nT]
+distribution = "normal"
+sigma = 200.0
 """
 
 
@@ -87,13 +93,17 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None, help="simulated time per run [s] (default: one orbit)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--batch-size", type=int, default=None, help="runs per dask task (default: chosen by measurement)")
+    ap.add_argument("--magnetometer-bias", action="store_true", help="also disperse the magnetometer bias")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "orcasat_mc.toml"
-        path.write_text(scenario_text("orcasat") + DISPERSIONS, encoding="utf-8")
+        table = DISPERSIONS + (MAGNETOMETER_BIAS if args.magnetometer_bias else "")
+        path.write_text(scenario_text("orcasat") + table, encoding="utf-8")
         scenario = load_scenario(path)
-        mc.warm_up(scenario)  # compile (or load from the cache) the nominal Functions outside both timings
+        # Compile (or load from the cache) the nominal closed loop outside both timings: one nominal run.
+        nominal = build_simulation(mc.with_duration(scenario, args.duration))
+        run(nominal)
         results = {}
         for label, workers in (("serial", 1), (f"LocalCluster({args.workers})", args.workers)):
             with PeakRSS() as mem:
@@ -108,7 +118,8 @@ def main() -> None:
             results[label] = (res, mem)
 
     dur = next(iter(results.values()))[0].frame["simulated_s"].iloc[0]
-    print(f"Monte Carlo, ORCASat + dispersions: {args.runs} runs of {dur:.0f} s")
+    extra = " + magnetometer bias" if args.magnetometer_bias else ""
+    print(f"Monte Carlo, ORCASat + dispersions{extra}: {args.runs} runs of {dur:.0f} s, {args.workers} workers")
     print(f"{'execution':<18} {'wall [s]':>9} {'aggregate RTF':>14} {'failed':>7} {'peak RSS tree [MB]':>19}")
     for label, (res, mem) in results.items():
         s = res.summary
@@ -123,7 +134,7 @@ def main() -> None:
     engine, total = f["wall_time_s"].mean(), f["run_wall_time_s"].mean()
     print(
         f"per run (serial): {total:.3f} s, of which engine {engine:.3f} s ({engine / total:.0%}) and "
-        f"build + summary {total - engine:.3f} s; LocalCluster overhead (start-up, warm-up, idle workers) "
+        f"build + summary {total - engine:.3f} s; LocalCluster overhead (start-up, pilot run, idle workers) "
         f"{cluster.summary['campaign_wall_time_s'] - cluster.frame['run_wall_time_s'].sum() / args.workers:.1f} s"
     )
     drop = [c for c in mc.TIMING_COLUMNS if c in f]

@@ -20,15 +20,15 @@ writes ``DIR/summary.json`` (run counts, the aggregate real-time factor, mean / 
 95th percentile of every numeric metric) and ``DIR/distributions.png``.
 
 Execution: in-process for one worker; otherwise a ``distributed.LocalCluster`` of worker processes
-with one thread each, or an existing cluster by scheduler address. Before the runs, the nominal
-scenario is built and run for one on-board period (on a worker, in cluster mode), which compiles its
-native Functions into the disk cache (``$ADCS_OPT_CACHE``); dispersed runs whose compiled structure is
-the nominal one (initial rates, attitude, inertia, noise seed: all enter as states, parameters or
-seeds) then load those libraries instead of compiling. A sensor-bias dispersion changes the sensor
-Function's constants, so each such run compiles its own (about 0.3 s for ORCASat's sensors).
-A run is built afresh (``build_simulation``): the public API has no way to change a built
-simulation's initial state, inertia or sensor constants, and with the libraries cached a build costs
-about 0.15 s (ORCASat).
+with one thread each, or an existing cluster by scheduler address. The native code of a run is
+compiled once and cached on disk (``$ADCS_OPT_CACHE``, keyed by a hash of the Function), so runs that
+share the compiled structure only load it: dispersions of the initial rates, attitude, inertia (a
+plant parameter), gyro turn-on bias (a sensor state) and noise seed all do. On a cluster the first
+run is a pilot, alone, so that the workers do not all compile the same code at once. A magnetometer-bias
+dispersion changes constants inside the compiled closed loop, so each such run compiles its own (with
+the compiled ORCASat loop: about 6 s per run, against about 1 s for one orbit once compiled). A run is
+built afresh (``build_simulation``, about 0.03 s for ORCASat): the public API has no way to change the
+initial state, inertia or sensor constants of a built simulation.
 
 On a cluster, runs are sent in batches (one task: several runs, their rows returned together) whose
 size :class:`BatchTuner` chooses from two measurements: the round-trip cost of a dask task (measured
@@ -221,17 +221,6 @@ def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
 def run_batch(scenario: Scenario, indices: Sequence[int]) -> list[dict[str, Any]]:
     """The rows of several runs (one dask task)."""
     return [run_one(scenario, i) for i in indices]
-
-
-def warm_up(scenario: Scenario) -> float:
-    """Build and run the nominal scenario for one on-board period: compiles its native Functions
-    into the disk cache. Returns the wall time [s]; raises what the build raises."""
-    from adcs_opt.sim.engine import run
-    from adcs_opt.sim.setup import build_simulation
-
-    t0 = time.perf_counter()
-    run(build_simulation(scenario), duration_s=scenario.simulation.obc_period_s)
-    return time.perf_counter() - t0
 
 
 # ---------------------------------------------------------------------------------------- storage
@@ -484,9 +473,9 @@ class BatchTuner:
 def _execute_dask(
     scenario: Scenario, todo: list[int], client, on_row: Callable[[dict], None], tuner: BatchTuner
 ) -> None:
-    """Feed the runs to the cluster, at most two tasks per worker in flight (a killed campaign
-    loses only those), each task a batch sized by ``tuner``; rows are handed to ``on_row`` as
-    their task finishes."""
+    """Feed the runs to the cluster: a pilot run alone, then at most two tasks per worker in flight
+    (a killed campaign loses only those), each task a batch sized by ``tuner``; rows are handed to
+    ``on_row`` as their task finishes."""
     from distributed import as_completed
 
     handle = client.scatter(scenario, broadcast=True)
@@ -502,8 +491,7 @@ def _execute_dask(
         in_flight[fut.key] = batch
         pending.add(fut)
 
-    while queue and len(in_flight) < 2 * tuner.n_workers:
-        submit()
+    submit()  # the pilot: it compiles (or loads) the shared native code before the other runs start
     for fut in pending:
         batch = in_flight.pop(fut.key)
         try:
@@ -638,12 +626,10 @@ def run_campaign(
             bar.set_postfix(failed=failed)
 
     interrupted = False
-    warm_up_s = None
     cluster = client = tuner = None
     try:
         if todo:
             if mode == "serial":
-                warm_up_s = warm_up(scenario)
                 _execute_serial(scenario, todo, on_row)
             else:
                 import logging
@@ -666,7 +652,6 @@ def run_campaign(
                         silence_logs=logging.ERROR,
                     )
                     client = Client(cluster)
-                warm_up_s = client.submit(warm_up, scenario, pure=False).result()
                 n_workers = max(1, len(client.scheduler_info()["workers"]))
                 tuner = BatchTuner(measure_task_overhead(client), n_workers, fixed=batch_size)
                 _execute_dask(scenario, todo, client, on_row, tuner)
@@ -692,7 +677,6 @@ def run_campaign(
             "workers": None if mode == "scheduler" else workers,
             "task_overhead_s": tuner.task_overhead_s if tuner is not None else None,
             "batch_sizes": sorted(set(tuner.sizes)) if tuner is not None else None,
-            "warm_up_s": warm_up_s,
             "interrupted": interrupted,
         },
     )
