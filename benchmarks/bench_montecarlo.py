@@ -17,6 +17,7 @@ dask workers, sampled every 0.1 s), and checks that both executions give identic
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import threading
 from pathlib import Path
@@ -136,6 +137,11 @@ def main() -> None:
         f"per run (serial): {total:.3f} s, of which engine {engine:.3f} s ({engine / total:.0%}) and "
         f"build + summary {total - engine:.3f} s; LocalCluster overhead (start-up, pilot run, idle workers) "
         f"{cluster.summary['campaign_wall_time_s'] - cluster.frame['run_wall_time_s'].sum() / args.workers:.1f} s"
+    )
+    print(
+        f"per run (LocalCluster): {cluster.frame['run_wall_time_s'].mean():.3f} s, of which engine "
+        f"{cluster.frame['wall_time_s'].mean():.3f} s (longer than serial when other work shares the cores); "
+        f"load average at the end {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
     )
     drop = [c for c in mc.TIMING_COLUMNS if c in f]
     same = serial.frame.drop(columns=drop).equals(cluster.frame.drop(columns=drop))
