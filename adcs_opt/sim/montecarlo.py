@@ -372,6 +372,12 @@ def summarise_campaign(frame, *, sessions: list[float], now_unix_s: float, extra
     return summary
 
 
+def _varies(v: np.ndarray) -> bool:
+    """More than rounding differences between the finite values."""
+    v = v[np.isfinite(v)]
+    return v.size > 1 and float(np.ptp(v)) > 1e-9 * max(float(np.max(np.abs(v))), 1e-300)
+
+
 def plot_distributions(frame, path: str | Path) -> Path | None:
     """Histograms of the numeric metrics of the completed runs (mean and 95th percentile marked)."""
     import matplotlib
@@ -381,7 +387,7 @@ def plot_distributions(frame, path: str | Path) -> Path | None:
 
     ok = frame[frame["completed"].fillna(False).astype(bool)] if len(frame) else frame
     cols = [c for c in metric_columns(frame) if np.isfinite(ok[c].to_numpy(float)).any()] if len(ok) else []
-    varying = [c for c in cols if np.nanstd(ok[c].to_numpy(float)) > 0]
+    varying = [c for c in cols if _varies(ok[c].to_numpy(float))]
     constant = [c for c in cols if c not in varying]
     if not varying:
         return None
