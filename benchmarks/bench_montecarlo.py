@@ -143,7 +143,7 @@ def main() -> None:
         f"{cluster.frame['wall_time_s'].mean():.3f} s (longer than serial when other work shares the cores); "
         f"load average at the end {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
     )
-    drop = [c for c in mc.TIMING_COLUMNS if c in f]
+    drop = [c for c in f if mc.is_timing_column(c)]
     same = serial.frame.drop(columns=drop).equals(cluster.frame.drop(columns=drop))
     print(f"identical rows serial vs LocalCluster: {same}")
     cs = cluster.summary

@@ -10,7 +10,7 @@ through the public simulation API only: :func:`adcs_opt.sim.setup.build_simulati
 
 A run is one row: ``run``, ``seed`` (its noise seed, ``simulation.seed``), one column per dispersed
 value, every field of the run's summary, ``error`` (None for a completed run) and the timing columns
-(:data:`TIMING_COLUMNS`, the only ones that differ between two executions of the same run). A run that
+(:func:`is_timing_column`, the only ones that differ between two executions of the same run). A run that
 raises, or whose summary says it did not complete, is a row with its error; the campaign goes on.
 
 Each finished run is written at once as its own Parquet file ``DIR/runs.parquet/run-<index>.parquet``
@@ -67,6 +67,14 @@ PLOT_FILE = "distributions.png"
 
 #: Row columns that measure the execution rather than the run (they differ between two executions).
 TIMING_COLUMNS = ("wall_time_s", "build_time_s", "real_time_factor", "run_wall_time_s", "session", "finished_unix_s")
+
+
+def is_timing_column(name: str) -> bool:
+    """A column that measures the execution (:data:`TIMING_COLUMNS`, or any ``*_time_s`` field a
+    summary may add): excluded from the metrics and from run-to-run comparisons."""
+    return name in TIMING_COLUMNS or name.endswith("_time_s")
+
+
 #: Row columns that identify a run or report on it, not metrics.
 ID_COLUMNS = ("run", "seed", "error", "scenario", "completed")
 
@@ -284,8 +292,11 @@ def read_runs(out_dir: str | Path):
 
 def metric_columns(frame) -> list[str]:
     """Numeric columns that are run results (not identifiers, timing or dispersed values)."""
-    skip = set(ID_COLUMNS) | set(TIMING_COLUMNS)
-    return [c for c in frame.columns if c not in skip and not _is_dispersion_column(c) and _numeric(frame[c])]
+    return [
+        c
+        for c in frame.columns
+        if c not in ID_COLUMNS and not is_timing_column(c) and not _is_dispersion_column(c) and _numeric(frame[c])
+    ]
 
 
 def dispersion_columns(frame) -> list[str]:

@@ -66,7 +66,7 @@ def scenario(scenario_file):
 
 
 def _identity(frame: pd.DataFrame) -> pd.DataFrame:
-    return frame.drop(columns=[c for c in mc.TIMING_COLUMNS if c in frame]).reset_index(drop=True)
+    return frame.drop(columns=[c for c in frame if mc.is_timing_column(c)]).reset_index(drop=True)
 
 
 # ------------------------------------------------------------------------------------ the table
@@ -254,8 +254,8 @@ def test_a_run_is_reproducible_from_its_index_alone(scenario):
     first = mc.run_one(scenario, 4)
     again = mc.run_one(scenario, 4)
     assert first["completed"], first["error"]
-    assert {k: v for k, v in first.items() if k not in mc.TIMING_COLUMNS} == {
-        k: v for k, v in again.items() if k not in mc.TIMING_COLUMNS
+    assert {k: v for k, v in first.items() if not mc.is_timing_column(k)} == {
+        k: v for k, v in again.items() if not mc.is_timing_column(k)
     }
     assert first["seed"] == mc.draw_run(scenario, 4).seed
     assert "mean_estimation_error_deg" in first and "initial_rate_x [deg/s]" in first
