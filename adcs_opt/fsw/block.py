@@ -55,6 +55,9 @@ class FswContext:
     t: Any  #: on-board time since the epoch [s]
     dt: float  #: on-board computer period [s]
     bus: dict[str, Any]
+    #: True while building the *quiet-tick* variant of the chain: no sensor sample is fresh on this
+    #: tick, so freshness flags are the constant 0 and every measurement update drops out of the code.
+    quiet: bool = False
 
     def get(self, key: str, *, reader: str = "block"):
         """The bus signal ``key``; a missing one raises :class:`FlightSoftwareError` naming both."""
@@ -120,6 +123,9 @@ class FswBlock(ABC):
     logs: tuple[Signal, ...] = ()
     #: plant inputs this block commands (``cmd.<input>``); allocation blocks only
     commands: tuple[str, ...] = ()
+    #: sample periods [s] whose freshness gates what the block publishes (the sensing block's): on a
+    #: tick where none is fresh the chain runs its quiet variant (:attr:`FswContext.quiet`)
+    gated_periods: tuple[float, ...] = ()
 
     @property
     def state_size(self) -> int:

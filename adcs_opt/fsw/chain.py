@@ -23,6 +23,7 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.fsw.block import STAGES, FlightSoftwareError, FswBlock, FswContext, FswInitialConditions
+from adcs_opt.fsw.sensing import any_fresh
 from adcs_opt.models.plant import Signal
 
 
@@ -118,8 +119,11 @@ class FlightSoftware:
             parts.append(x0)
         return np.concatenate(parts)
 
-    def step(self, t, x_fsw, y):
-        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick."""
+    def step(self, t, x_fsw, y, *, quiet: bool = False):
+        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick.
+
+        ``quiet`` builds the variant for ticks on which no sensor sample is fresh (:class:`FswContext`).
+        """
         bus = {}
         i = 0
         for key, n in self.measurements:
@@ -129,7 +133,7 @@ class FlightSoftware:
         for s in self.command_signals:
             bus[f"held.{s.name}"] = x_fsw[i : i + s.size]
             i += s.size
-        ctx = FswContext(t=t, dt=self.dt, bus=bus)
+        ctx = FswContext(t=t, dt=self.dt, bus=bus, quiet=quiet)
         x_next, logs = [], []
         for b in self.blocks:
             xb = x_fsw[i : i + b.state_size]
@@ -154,12 +158,11 @@ class FlightSoftware:
         u_cmd = bk.concat(*u) if u else bk.zeros(0, like=t)
         return bk.concat(u_cmd, *x_next), u_cmd, (bk.concat(*logs) if logs else bk.zeros(0, like=t))
 
-    def function(self, name: str = "adcs_fsw") -> ca.Function:
-        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (SX, checked for free symbols)."""
+    def _sx_function(self, name: str, *, quiet: bool) -> ca.Function:
         t = ca.SX.sym("t")
         x = ca.SX.sym("x_fsw", self.n_states)
         y = ca.SX.sym("y", self.n_measurements)
-        x_next, u, logs = self.step(t, x, y)
+        x_next, u, logs = self.step(t, x, y, quiet=quiet)
         f = ca.Function(
             name, [t, x, y], [ca.SX(x_next), ca.SX(u), ca.SX(logs)], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"]
         )
@@ -170,3 +173,29 @@ class FlightSoftware:
         if sizes != expect:
             raise FlightSoftwareError(f"flight-software output sizes {sizes} differ from the declared layout {expect}")
         return f
+
+    def gated_periods(self) -> tuple[float, ...]:
+        """Sample periods whose freshness gates the measurement updates (from the sensing block)."""
+        return tuple(sorted({p for b in self.blocks for p in b.gated_periods}))
+
+    def function(self, name: str = "adcs_fsw") -> ca.Function:
+        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``.
+
+        Two SX variants are built: the full tick, and the *quiet* tick on which no sensor sample is
+        fresh (every measurement update is then the identity and drops out of the code). The returned
+        MX Function switches between them on the tick's freshness (a ``Switch``: only one runs), so the
+        updates cost nothing on the ticks between samples and the result is the full tick's.
+        """
+        full = self._sx_function(f"{name}_full", quiet=False)
+        periods = self.gated_periods()
+        if not periods:
+            return self._sx_function(name, quiet=False)
+        quiet = self._sx_function(f"{name}_quiet", quiet=True)
+        switch = ca.Function.conditional(f"{name}_switch", [quiet], full)
+        t = ca.MX.sym("t")
+        x = ca.MX.sym("x_fsw", self.n_states)
+        y = ca.MX.sym("y", self.n_measurements)
+        # Case 0 (quiet) when no gated sample is fresh, else the full tick.
+        index = ca.if_else(any_fresh(t, periods) > 0.5, 1, 0)
+        out = switch(index, t, x, y)
+        return ca.Function(name, [t, x, y], list(out), ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])

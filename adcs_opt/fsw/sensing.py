@@ -60,6 +60,14 @@ def fresh(t, period_s: float):
     return bk.where(bk.fabs(r - bk.floor(r + 0.5)) < 1e-6, 1.0, 0.0)
 
 
+def any_fresh(t, periods):
+    """1.0 when a sample of any of the ``periods`` [s] is fresh at ``t``, else 0.0 (numpy or CasADi)."""
+    flag = 0.0 * t
+    for period in periods:
+        flag = bk.fmax(flag, fresh(t, period))
+    return flag
+
+
 class SampleFreshness(FswBlock):
     """Gate each sensor's ``valid`` by the freshness of its sample (see the module docstring).
 
@@ -76,11 +84,20 @@ class SampleFreshness(FswBlock):
         self.periods = dict(periods)
         self.held = tuple(held)
 
+    @property
+    def gated_periods(self) -> tuple[float, ...]:
+        """Sample periods of the sensors whose freshness gates their use (the non-held ones)."""
+        return tuple(sorted({p for s, p in self.periods.items() if s not in self.held}))
+
     def step(self, ctx: FswContext, x) -> BlockStep:
         out = {}
         for sensor, period in self.periods.items():
             if sensor in self.held:
                 continue
             key = f"meas.{sensor}.valid"
-            out[key] = ctx.get(key, reader=self.name) * fresh(ctx.t, period)
+            out[key] = (
+                0.0 * ctx.get(key, reader=self.name)
+                if ctx.quiet
+                else ctx.get(key, reader=self.name) * fresh(ctx.t, period)
+            )
         return BlockStep(publish=out)

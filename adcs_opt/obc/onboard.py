@@ -151,10 +151,12 @@ class OnboardComputer:
         B_E = igrf_ecef(r_E, self.decimal_year, degree=int(self.config.igrf_degree))
         return sun_I, ecef_to_eci(B_E, theta, A_TEME_I=self.A_TEME_I)
 
-    def step(self, x_obc, meas: dict, t, dt: float) -> OnboardStep:
+    def step(self, x_obc, meas: dict, t, dt: float, *, environment=None) -> OnboardStep:
         """One tick at time ``t`` [s]: GPS reset, references, propagation by ``dt`` [s].
 
         ``meas`` holds ``"<gps>.r_I"``, ``"<gps>.v_I"`` and ``"<gps>.valid"`` (absent keys: no GPS).
+        ``environment = (sun_I, B_I)`` gives the references instead of evaluating the on-board
+        environment model (a flight software that evaluates it only when a sample needs it).
         """
         r, v, since = x_obc[0:3], x_obc[3:6], x_obc[6]
         key = f"{self.gps}.valid"
@@ -166,7 +168,7 @@ class OnboardComputer:
             since = (1.0 - do_reset) * since
         else:
             do_reset = 0.0 * since
-        sun_I, B_I = self.environment(r, t)
+        sun_I, B_I = self.environment(r, t) if environment is None else environment
         refs = {"r_I": r, "v_I": v, "sun_I": sun_I, "B_I": B_I, "nadir_I": -r / bk.norm(r)}
         h = dt / self.config.n_substeps
         r_n, v_n = r, v

@@ -9,7 +9,8 @@ docstrings (:mod:`adcs_opt.scenario.sections`):
 
 * ``[simulation]``: ``duration_s`` (0, 1e8]; ``step_s`` [1e-6, 60]; ``obc_period_s`` (0, 3600], a whole
   multiple of ``step_s``; ``log_period_s`` a whole multiple of ``obc_period_s``, at most ``duration_s``;
-  ``seed`` 0 .. 2^63 - 1; ``epoch_utc`` from 1958-01-01 and such that the whole run ends by the end of
+  ``environment_step_s`` (0, 60] (1: spacing of the environment evaluations, interpolated onto the RK4
+  stage grid); ``seed`` 0 .. 2^63 - 1; ``epoch_utc`` from 1958-01-01 and such that the whole run ends by the end of
   the IGRF-14 coefficients (2030-01-01T00:00:00Z: the 2025 model plus its secular variation).
 * ``[orbit]``: ``semi_major_axis_km`` (0, 1e6] with perigee above the Earth's surface;
   ``eccentricity`` [0, 1); ``inclination_deg`` [0, 180]; ``raan_deg``, ``arg_perigee_deg``,
@@ -146,11 +147,12 @@ def parse_simulation(r: TableReader) -> SimulationConfig:
             log_period,
             f"must be at most simulation.duration_s = {duration} (one logged row per log_period_s)",
         )
+    env_step = r.number("environment_step_s", 1.0, gt=0.0, le=60.0)
     seed = r.integer("seed", 0, ge=0, le=2**63 - 1)
     epoch = _epoch(r, "epoch_utc")
     check_run_span(epoch, duration, key=r.key("epoch_utc"))
     r.finish()
-    return SimulationConfig(duration, step, obc, seed, epoch, log_period)
+    return SimulationConfig(duration, step, obc, seed, epoch, log_period, env_step)
 
 
 def parse_orbit(r: TableReader) -> OrbitConfig:

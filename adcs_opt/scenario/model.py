@@ -18,6 +18,8 @@ class SimulationConfig:
     seed: int
     epoch_utc: dt.datetime
     log_period_s: float
+    #: spacing of the environment evaluations, interpolated onto the RK4 stage grid [s]
+    environment_step_s: float = 1.0
 
     @property
     def substeps(self) -> int:

@@ -182,12 +182,18 @@ def compiler() -> str | None:
     return None
 
 
-def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str) -> bytes:
-    """The shared library of ``fn`` built by ``cc`` (its bytes)."""
+def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), extra_source: str = "") -> bytes:
+    """The shared library of ``fn`` (and the Functions ``extra``, and C ``extra_source`` appended to
+    the generated file) built by ``cc`` (its bytes)."""
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(cname, {"with_header": False})
         gen.add(fn)
+        for f in extra:
+            gen.add(f)
         gen.generate(tmp + os.sep)
+        if extra_source:
+            with open(Path(tmp) / cname, "a", encoding="utf-8") as fh:
+                fh.write(extra_source)
         out = Path(tmp) / "out.so"
         cmd = [cc, opt_level, "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(out), "-lm"]
         try:
@@ -202,12 +208,14 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str) -> bytes:
         return out.read_bytes()
 
 
-def _shared_library(fn: ca.Function, opt_level: str) -> Path:
-    """Generate C for ``fn``, compile it to a shared library (cached and checked), return its path."""
+def _shared_library(fn: ca.Function, opt_level: str, *, extra=(), extra_source: str = "") -> Path:
+    """Generate C for ``fn`` (with the Functions ``extra`` and the C text ``extra_source``), compile it to
+    a shared library (cached and checked), return its path."""
     cc = compiler()
     if cc is None:
         raise CompilationError("no C compiler found (set CC or install gcc); use compile=False to run in CasADi's VM")
-    key = hashlib.sha256(fn.serialize().encode() + opt_level.encode()).hexdigest()[:20]
+    material = fn.serialize() + "".join(f.serialize() for f in extra) + extra_source + opt_level
+    key = hashlib.sha256(material.encode()).hexdigest()[:20]
     directory = cache_dir()
     so = directory / f"{fn.name()}_{key}.so"
     if so.exists() or _checksum_path(so).exists():
@@ -221,7 +229,7 @@ def _shared_library(fn: ca.Function, opt_level: str) -> Path:
             stacklevel=3,
         )
         _remove_entry(so)
-    data = _compile(fn, cc, opt_level, f"{fn.name()}_{key}.c")
+    data = _compile(fn, cc, opt_level, f"{fn.name()}_{key}.c", extra, extra_source)
     # Checksum first, then the library, each renamed into place: a concurrent run never loads a
     # half-written library, and one that finds the library finds its checksum.
     _atomic_write(_checksum_path(so), _digest(data).encode("ascii"))

@@ -29,6 +29,7 @@ Design:
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,13 +41,15 @@ from adcs_opt.fsw.chain import FlightSoftware
 from adcs_opt.fsw.sensing import SensorLayout
 from adcs_opt.models.context import ENV_SIZE
 from adcs_opt.models.plant import Plant
-from adcs_opt.sim.compile import native_or_vm
+from adcs_opt.sim.compile import CompilationError, CompilerWarning, native_or_vm
+from adcs_opt.sim.environment_knots import EnvironmentKnots
 from adcs_opt.sim.integrators import stage_environment
 from adcs_opt.sim.loop import LOGGED_ENV_FIELDS, LOGGED_ENV_INDEX, ClosedLoop, logged_env_columns
+from adcs_opt.sim.native_loop import NativeLoop, VMLoop
 
 ENGINES = ("compiled", "reference")
 #: Most plant steps per chunk (bounds the environment grid and noise held in memory).
-MAX_CHUNK_STEPS = 20_000
+MAX_CHUNK_STEPS = 60_000
 
 __all__ = [
     "ENGINES",
@@ -82,7 +85,8 @@ class Simulation:
     gyro_bias_state: slice | None = None  #: true gyro bias in the sensor states (truth comparison)
     compile: bool = True
     engine: str = "compiled"
-    chunk_s: float = 600.0
+    chunk_s: float = 3000.0
+    environment_step_s: float = 1.0  #: spacing of the environment evaluations [s] (:func:`environment_source`)
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def loop(self) -> ClosedLoop:
@@ -139,8 +143,9 @@ def run(
 
     rng = np.random.default_rng(sim.seed)
     acc = _initial_accumulator(sim, loop, rng)
+    env_source = environment_source(sim)
     if engine == "compiled":
-        chunk_fn = native_or_vm(loop.chunk_function(rows_chunk, log_every), sim.compile)
+        chunk_fn = _compiled_loop(loop, sim.compile)
         stepper = None
     else:
         stepper = _ReferenceStepper(loop, sim.compile)
@@ -154,8 +159,7 @@ def run(
         for r0 in range(0, n_rows_total, rows_chunk):
             k0 = r0 * log_every
             t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
-            r_I, v_I = sim.orbit(t_grid)
-            env = sim.environment(t_grid, r_I, v_I)
+            env = env_source(t_grid)
             if env.shape != (ENV_SIZE, t_grid.size) or not np.all(np.isfinite(env)):
                 raise SimulationDiverged(
                     f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape"
@@ -164,7 +168,7 @@ def run(
             # Tick-major draws: the stream does not depend on the chunk length.
             noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
             if stepper is None:
-                acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0)
+                acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
                 rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
             else:
                 acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
@@ -198,6 +202,35 @@ def run(
         error=error,
         engine=engine,
     )
+
+
+def environment_source(sim: Simulation):
+    """``t_grid -> env (ENV_SIZE, N)`` for one run: knot evaluations interpolated
+    (:class:`~adcs_opt.sim.environment_knots.EnvironmentKnots`), or the models on the grid itself when
+    ``environment_step_s`` is not coarser than the RK4 half step."""
+    if sim.environment_step_s <= sim.step_s / 2 * (1 + 1e-12):
+
+        def direct(t_grid):
+            r_I, v_I = sim.orbit(t_grid)
+            return np.asarray(sim.environment(t_grid, r_I, v_I))
+
+        return direct
+    return EnvironmentKnots(sim.orbit, sim.environment, step_s=sim.environment_step_s)
+
+
+def _compiled_loop(loop: ClosedLoop, use_native: bool):
+    """The native chunk loop (:class:`NativeLoop`), or CasADi's VM on the rolled Function."""
+    if use_native:
+        try:
+            return NativeLoop(*loop.tick_functions())
+        except CompilationError as exc:
+            warnings.warn(
+                f"native code unavailable, running in CasADi's virtual machine (slower): {exc}. "
+                "Set CC to a working C compiler, or use --no-compile to choose the virtual machine.",
+                CompilerWarning,
+                stacklevel=1,
+            )
+    return VMLoop(loop)
 
 
 def _initial_accumulator(sim: Simulation, loop: ClosedLoop, rng: np.random.Generator) -> np.ndarray:

@@ -29,7 +29,7 @@ from adcs_opt.fsw.sensing import SensorLayout
 from adcs_opt.models.context import ENV_FIELDS, ENV_SIZE, ENV_SLICES
 from adcs_opt.models.plant import Plant
 from adcs_opt.sim.integrators import rk4_zoh_function
-from adcs_opt.sim.sensing import SamplingSchedule, sensor_columns, sensor_function
+from adcs_opt.sim.sensing import SamplingSchedule, sensor_columns, sensor_function, single_sensor_function
 from adcs_opt.sim.truth import truth_function, truth_signals
 
 #: Environment fields logged with the results (the rest can be recomputed from the orbit).
@@ -89,10 +89,14 @@ class ClosedLoop:
         self.e3s_size = 3 * ENV_SIZE * self.substeps
         self.schedule = SamplingSchedule.of(self.layouts, self.T)
         self.plant_tick = rk4_zoh_function(plant.dynamics, self.h, self.substeps, name="plant_tick")
+        slices = plant.slices("state")
         self.sensors = (
-            sensor_function(self.layouts, nx_plant=self.nx, np_plant=self.np, state_slices=plant.slices("state"))
+            sensor_function(self.layouts, nx_plant=self.nx, np_plant=self.np, state_slices=slices)
             if self.layouts
             else None
+        )
+        self.single_sensors = tuple(
+            single_sensor_function(lay, nx_plant=self.nx, np_plant=self.np, state_slices=slices) for lay in self.layouts
         )
         self.fsw_function = flight_software.function() if flight_software is not None else None
         log_signals = flight_software.log_signals if flight_software is not None else ()
@@ -149,14 +153,18 @@ class ClosedLoop:
         env0 = e3s[0:ENV_SIZE]
         noise_s, noise_p = noise[0 : self.nn_s], noise[self.nn_s :]
         y, xs_next = y_held, xs
-        if self.sensors is not None:
-            xs_new, y_new = self.sensors(t, x, env0, p, xs, noise_s)
+        if self.layouts:
+            # Each sensor is sampled only on the ticks it is due (a Switch); otherwise it holds.
             ys, xss = [], []
-            for i, lay in enumerate(self.layouts):
+            for i, (lay, f) in enumerate(zip(self.layouts, self.single_sensors)):
                 due = ca.fmod(k, float(self.schedule.ratio[i])) == 0
-                ys.append(ca.if_else(due, y_new[lay.y], y_held[lay.y]))
-                if lay.sensor.state_size:
-                    xss.append(ca.if_else(due, xs_new[lay.x], xs[lay.x]))
+                held = ca.vertcat(xs[lay.x], y_held[lay.y])
+                new = f(t, x, env0, p, xs[lay.x], noise_s[lay.noise])
+                out = ca.if_else(due, new, held, True) if self.schedule.ratio[i] > 1 else new
+                n = lay.sensor.state_size
+                if n:
+                    xss.append(out[0:n])
+                ys.append(out[n:])
             y = ca.vertcat(*ys)
             xs_next = ca.vertcat(*xss) if xss else xs
         if self.fsw_function is not None:

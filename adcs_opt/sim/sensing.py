@@ -50,6 +50,25 @@ def sensor_function(
     )
 
 
+def single_sensor_function(layout: SensorLayout, *, nx_plant: int, np_plant: int, state_slices=None) -> ca.Function:
+    """``sensor_<name>(t, x_plant, env, p, x_sensor, noise) -> [x_sensor_next; y]`` of one sensor (the
+    compiled loop samples each sensor only on the ticks it is due)."""
+    f = sensor_function((_relayout(layout),), nx_plant=nx_plant, np_plant=np_plant, state_slices=state_slices)
+    t, x, env, p = ca.SX.sym("t"), ca.SX.sym("x", nx_plant), ca.SX.sym("env", ENV_SIZE), ca.SX.sym("p", np_plant)
+    xs = ca.SX.sym("xs", layout.sensor.state_size)
+    nz = ca.SX.sym("noise", layout.sensor.noise_size)
+    xn, y = f(t, x, env, p, xs, nz)
+    return ca.Function(f"sensor_{layout.name}", [t, x, env, p, xs, nz], [ca.vertcat(xn, y)])
+
+
+def _relayout(layout: SensorLayout) -> SensorLayout:
+    """The layout of one sensor on its own (its slices start at 0)."""
+    s = layout.sensor
+    y0 = layout.y.start
+    keys = tuple((k, slice(sl.start - y0, sl.stop - y0)) for k, sl in layout.keys)
+    return SensorLayout(s, slice(0, s.output_size), slice(0, s.state_size), slice(0, s.noise_size), keys)
+
+
 def sensor_columns(layouts) -> list[str]:
     """``sensor.<name>.<output>[_<label>] [unit]`` for every entry of ``y``."""
     cols = []

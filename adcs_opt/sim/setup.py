@@ -20,7 +20,9 @@ class OrbitSource:
 
     Numerical propagation restarts from the end of the previous chunk, so a long run costs time
     proportional to its length (not to its square); a request that does not continue the previous
-    chunk restarts from the epoch state.
+    chunk restarts from the epoch state. Increasing time grids are integrated by CVODES on the
+    symbolic acceleration model (native, cached per relative grid); others by
+    :func:`~adcs_opt.models.orbit.propagate_orbit` (DOP853): both at rtol 1e-11, 0.4 mm apart after 600 s.
     """
 
     def __init__(self, config: OrbitConfig, *, epoch_utc):
@@ -29,6 +31,7 @@ class OrbitSource:
         epoch_state = orbit_trajectory(config, np.array([0.0]), epoch_utc=epoch_utc)
         self.r0, self.v0 = epoch_state.r_I[:, 0].copy(), epoch_state.v_I[:, 0].copy()
         self._restart = (0.0, self.r0, self.v0)
+        self._integrators: dict = {}
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """ECI position [m] and velocity [m/s] at the epoch."""
@@ -42,10 +45,47 @@ class OrbitSource:
         t0, r0, v0 = self._restart
         if t_s[0] < t0:
             t0, r0, v0 = 0.0, self.r0, self.v0
-        traj = propagate_orbit(t_s, r0, v0, model=self.config.propagator, t0_s=t0)
+        if t_s.size > 1 and np.all(np.diff(t_s) > 0):
+            r_I, v_I = self._native(t_s - t0, r0, v0)
+        else:
+            traj = propagate_orbit(t_s, r0, v0, model=self.config.propagator, t0_s=t0)
+            r_I, v_I = traj.r_I, traj.v_I
         if t_s.size > 1 and t_s[-1] > t0:
-            self._restart = (float(t_s[-1]), traj.r_I[:, -1].copy(), traj.v_I[:, -1].copy())
-        return traj.r_I, traj.v_I
+            self._restart = (float(t_s[-1]), r_I[:, -1].copy(), v_I[:, -1].copy())
+        return r_I, v_I
+
+    def _native(self, dt_s: np.ndarray, r0, v0):
+        """CVODES (SUNDIALS, through CasADi) on the same acceleration model, rtol 1e-11 as
+        :func:`propagate_orbit`; the equations are autonomous, so one integrator serves every chunk
+        with the same relative output grid (cached)."""
+        import casadi as ca
+
+        from adcs_opt.models.orbit import two_body_acceleration, two_body_j2_acceleration
+
+        key = (dt_s.size, float(dt_s[0]), float(dt_s[-1]))
+        F = self._integrators.get(key)
+        if F is None:
+            y = ca.SX.sym("y", 6)
+            accel = two_body_j2_acceleration if self.config.propagator == "j2" else two_body_acceleration
+            grid = np.asarray(dt_s, float)
+            first = grid[0] <= 0.0
+            F = (
+                ca.integrator(
+                    "orbit",
+                    "cvodes",
+                    {"x": y, "ode": ca.vertcat(y[3:], accel(y[:3]))},
+                    0.0,
+                    grid[1:] if first else grid,
+                    {"abstol": 1e-6, "reltol": 1e-11, "max_num_steps": 100000},
+                ),
+                first,
+            )
+            self._integrators[key] = F
+        integ, first = F
+        X = np.asarray(integ(x0=np.concatenate([r0, v0]))["xf"])
+        if first:
+            X = np.hstack([np.concatenate([r0, v0])[:, None], X])
+        return X[:3], X[3:]
 
 
 def kinematic_environment(t_s, r_I, v_I) -> np.ndarray:
@@ -126,6 +166,7 @@ def build_simulation(scenario: Scenario, *, compile: bool = True, engine: str = 
         gyro_bias_state=gyro_bias,
         compile=compile,
         engine=engine,
+        environment_step_s=sim_cfg.environment_step_s,
         metadata={"scenario": scenario.name, "epoch_utc": sim_cfg.epoch_utc.isoformat()},
     )
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
 
 #: Vallado table 8-4: (base altitude [km], nominal density [kg/m^3], scale height [km]).
 VALLADO_EXPONENTIAL_TABLE: tuple[tuple[float, float, float], ...] = (
@@ -50,7 +51,6 @@ VALLADO_EXPONENTIAL_TABLE: tuple[tuple[float, float, float], ...] = (
     (900.0, 5.245e-15, 181.05),
     (1000.0, 3.019e-15, 268.00),
 )
-from adcs_opt.errors import AdcsOptError
 
 
 class AtmosphereInputError(AdcsOptError):

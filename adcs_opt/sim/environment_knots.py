@@ -1,0 +1,93 @@
+"""The truth environment on the RK4 stage grid, from evaluations on a fixed knot grid.
+
+The orbit and the environment models (field, sun, eclipse, atmosphere) are evaluated at knots every
+``environment_step_s`` of absolute time, in fixed segments of ``segment_s`` (each segment's orbit
+propagated from the end of the previous one), and interpolated onto the grid a chunk needs: the
+position by cubic Hermite interpolation on position and velocity (error ``h^4 n^4 r / 384``, 3e-8 m at
+1 s in LEO), the velocity by its derivative, the other fields linearly (smooth on that scale; the
+~20 s penumbra included). Because knots and segments are fixed in absolute time, the environment a
+run sees does not depend on how the run is cut into chunks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from adcs_opt.models.context import ENV_SLICES
+
+
+def hermite(t, tk, y, dy):
+    """Cubic Hermite interpolation of ``y`` (3, K) with derivative ``dy`` at increasing knots ``tk``:
+    value and derivative at ``t`` (N,)."""
+    i = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, tk.size - 2)
+    hk = tk[i + 1] - tk[i]
+    s = (t - tk[i]) / hk
+    s2, s3 = s * s, s * s * s
+    y0, y1, d0, d1 = y[:, i], y[:, i + 1], dy[:, i] * hk, dy[:, i + 1] * hk
+    val = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1
+    der = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * y1 + (3 * s2 - 2 * s) * d1) / hk
+    # On a knot the knot's own values (a non-finite next knot must not leak in through a zero weight).
+    on_knot = s == 0.0
+    return np.where(on_knot, y[:, i], val), np.where(on_knot, dy[:, i], der)
+
+
+class EnvironmentKnots:
+    """Knot evaluations of ``orbit`` and ``environment`` in absolute segments, interpolated on request.
+
+    Parameters
+    ----------
+    orbit : ``t_s -> (r_I, v_I)``, continued from its previous call when called on increasing times.
+    environment : ``(t_s, r_I, v_I) -> (ENV_SIZE, N)``.
+    step_s : knot spacing [s].
+    segment_s : segment length [s] (rounded to a whole number of knots).
+    """
+
+    def __init__(
+        self,
+        orbit: Callable,
+        environment: Callable,
+        *,
+        step_s: float,
+        segment_s: float = 600.0,
+    ):
+        self.orbit, self.environment = orbit, environment
+        self.step_s = float(step_s)
+        self.knots_per_segment = max(2, int(round(segment_s / self.step_s)))
+        self._segments: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._next = 0  #: first segment not computed yet (segments are computed in order)
+
+    def _segment(self, j: int):
+        if j not in self._segments:
+            if j < self._next:  # an earlier segment again: start over from the epoch
+                self._segments.clear()
+                self._next = 0
+            while self._next <= j:
+                m = self._next
+                tk = (m * self.knots_per_segment + np.arange(self.knots_per_segment + 1)) * self.step_s
+                r, v = self.orbit(tk)
+                env = np.asarray(self.environment(tk, r, v), dtype=float)
+                self._segments[m] = (tk, r, v, env)
+                self._next = m + 1
+            for old in [k for k in self._segments if k < j - 1]:
+                del self._segments[old]  # memory stays bounded on long runs
+        return self._segments[j]
+
+    def __call__(self, t_grid: np.ndarray) -> np.ndarray:
+        """The environment ``(ENV_SIZE, N)`` at the increasing times ``t_grid`` [s]."""
+        span = self.knots_per_segment * self.step_s
+        j0, j1 = int(np.floor(t_grid[0] / span)), int(np.floor(t_grid[-1] / span))
+        if t_grid[-1] >= (j1 + 1) * span - 1e-9 * span:
+            j1 += 1
+        parts = [self._segment(j) for j in range(j0, j1 + 1)]
+        # Adjacent segments share their boundary knot: keep it once.
+        tk = np.concatenate([p[0][(1 if i else 0) :] for i, p in enumerate(parts)])
+        r = np.concatenate([p[1][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
+        v = np.concatenate([p[2][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
+        env_k = np.concatenate([p[3][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
+        i = np.clip(np.searchsorted(tk, t_grid, side="right") - 1, 0, tk.size - 2)
+        w = (t_grid - tk[i]) / (tk[i + 1] - tk[i])
+        env = np.where(w == 0.0, env_k[:, i], env_k[:, i] * (1.0 - w) + env_k[:, i + 1] * w)
+        env[ENV_SLICES["r_I"]], env[ENV_SLICES["v_I"]] = hermite(t_grid, tk, r, v)
+        return env

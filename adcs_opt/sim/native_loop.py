@@ -1,0 +1,132 @@
+"""The compiled closed loop: the tick Functions in generated C and a fixed C driver that loops them.
+
+CasADi generates the C of one tick (:meth:`adcs_opt.sim.loop.ClosedLoop.tick_functions`: a plain tick
+and a logged tick); the driver below, appended to the same file, runs ``n_rows x log_every`` ticks
+with the row count as a run-time argument. So the library holds one tick and a loop, its size does
+not depend on the chunk or run length, one library serves every duration, and Python calls native
+code once per chunk. The driver allocates nothing: the work arrays come from the caller.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import casadi as ca
+import numpy as np
+
+from adcs_opt.sim.compile import CompilationError, _shared_library
+
+_DRIVER = r"""
+
+/* Closed-loop chunk driver: row r is the logged tick r * log_every; acc is copied between ticks. */
+CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, const casadi_real* noise,
+    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_real* acc_out, casadi_real* rows,
+    casadi_int* iw, casadi_real* w) {{
+  const casadi_real* arg[{sz_arg}];
+  casadi_real* res[{sz_res}];
+  casadi_real a0[{n_acc}], a1[{n_acc}];
+  casadi_int r, j, i, k = 0;
+  for (i = 0; i < {n_acc}; ++i) a0[i] = acc0[i];
+  for (r = 0; r < n_rows; ++r) {{
+    for (j = 0; j < log_every; ++j, ++k) {{
+      arg[0] = a0;
+      arg[1] = e3s + k * {n_e3s};
+      arg[2] = noise + k * {n_noise};
+      arg[3] = p;
+      res[0] = a1;
+      if (j == 0) {{
+        res[1] = rows + r * {n_row};
+        if ({logged}(arg, res, iw, w, 0)) return 1;
+      }} else {{
+        if ({plain}(arg, res, iw, w, 0)) return 1;
+      }}
+      for (i = 0; i < {n_acc}; ++i) a0[i] = a1[i];
+    }}
+  }}
+  for (i = 0; i < {n_acc}; ++i) acc_out[i] = a0[i];
+  return 0;
+}}
+"""
+
+
+def driver_source(plain: ca.Function, logged: ca.Function, *, name: str = "loop_chunk") -> str:
+    """C text of the chunk driver for the tick Functions ``plain`` and ``logged`` (same inputs)."""
+    return _DRIVER.format(
+        name=name,
+        plain=plain.name(),
+        logged=logged.name(),
+        sz_arg=max(plain.sz_arg(), logged.sz_arg()),
+        sz_res=max(plain.sz_res(), logged.sz_res()),
+        n_acc=logged.size1_in(0),
+        n_e3s=logged.size1_in(1),
+        n_noise=logged.size1_in(2),
+        n_row=logged.size1_out(1),
+    )
+
+
+class NativeLoop:
+    """``(acc0, e3s, noise, p, rows, log_every) -> (acc_end, rows (n_row, rows))`` in one native call."""
+
+    def __init__(self, plain: ca.Function, logged: ca.Function, *, opt_level: str = "-O2"):
+        self.n_acc, self.n_e3s = logged.size1_in(0), logged.size1_in(1)
+        self.n_noise, self.n_p, self.n_row = logged.size1_in(2), logged.size1_in(3), logged.size1_out(1)
+        so = _shared_library(logged, opt_level, extra=(plain,), extra_source=driver_source(plain, logged))
+        self.library = so
+        self._lib = ctypes.CDLL(str(so))
+        for f in (plain, logged):
+            incref = getattr(self._lib, f"{f.name()}_incref", None)
+            if incref is not None:
+                incref()
+        self._entry = self._lib.loop_chunk
+        self._entry.restype = ctypes.c_int
+        self._iw = np.zeros(max(plain.sz_iw(), logged.sz_iw(), 1), dtype=np.int64)
+        self._w = np.zeros(max(plain.sz_w(), logged.sz_w(), 1), dtype=np.float64)
+
+    def __call__(self, acc0, e3s, noise, p, rows: int, log_every: int):
+        ticks = rows * log_every
+        acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
+        e3s = np.asfortranarray(e3s, dtype=np.float64)
+        noise = np.asfortranarray(noise, dtype=np.float64)
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        shapes = (
+            (acc0.size, self.n_acc),
+            (e3s.size, self.n_e3s * ticks),
+            (noise.size, self.n_noise * ticks),
+            (p.size, self.n_p),
+        )
+        for (got, want), what in zip(shapes, ("acc0", "e3s", "noise", "p")):
+            if got != want:
+                raise ValueError(f"NativeLoop: {what} has {got} values, needs {want}")
+        acc_out = np.empty(self.n_acc)
+        out = np.empty((self.n_row, rows), order="F")
+        ptr = ctypes.c_void_p
+        status = self._entry(
+            ptr(acc0.ctypes.data),
+            ptr(e3s.ctypes.data),
+            ptr(noise.ctypes.data),
+            ptr(p.ctypes.data),
+            ctypes.c_longlong(rows),
+            ctypes.c_longlong(log_every),
+            ptr(acc_out.ctypes.data),
+            ptr(out.ctypes.data),
+            ptr(self._iw.ctypes.data),
+            ptr(self._w.ctypes.data),
+        )
+        if status != 0:
+            raise CompilationError(f"the compiled loop returned status {status}")
+        return acc_out, out
+
+
+class VMLoop:
+    """CasADi's virtual machine on the rolled (``mapaccum``) chunk Function: the no-compiler path."""
+
+    def __init__(self, loop):
+        self.loop = loop
+        self._fns: dict[tuple[int, int], ca.Function] = {}
+
+    def __call__(self, acc0, e3s, noise, p, rows: int, log_every: int):
+        key = (rows, log_every)
+        if key not in self._fns:
+            self._fns[key] = self.loop.chunk_function(rows, log_every)
+        acc, out = self._fns[key](acc0, e3s, noise, p)
+        return np.asarray(acc).ravel(), np.asarray(out)

@@ -1,0 +1,162 @@
+"""The compiled closed loop equals the per-tick reference path; the flight software is open to new
+blocks by registration alone; command timing is explicit.
+
+Equality: same seed, same noise arrays (drawn per chunk, tick-major), the same Functions composed
+symbolically (compiled) or called tick by tick from Python (reference): the logged rows agree to
+1e-9 (relative to each column's scale) over 600 s, for the shipped ORCASat scenario (TRIAD + MEKF
+at 10 Hz, all disturbances) and the shipped CMG pyramid slew (singularity-robust steering law,
+quaternion feedback, star tracker + gyro + MEKF).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from adcs_opt import backend as bk
+from adcs_opt.fsw.block import BlockStep, FswBlock
+from adcs_opt.models.plant import Signal
+from adcs_opt.scenario import load_scenario
+from adcs_opt.scenario.resolve import FSW_BUILDERS, register_fsw_builder
+from adcs_opt.sim.engine import run
+from adcs_opt.sim.native_loop import driver_source
+from adcs_opt.sim.setup import build_simulation
+
+
+def _assert_rows_equal(a, b, columns, *, tol=1e-9):
+    assert a.shape == b.shape
+    scale = np.maximum(1.0, np.nanmax(np.abs(b), axis=0))
+    diff = np.where(np.isnan(a) & np.isnan(b), 0.0, np.abs(a - b)) / scale
+    worst = int(np.nanargmax(np.nanmax(diff, axis=0)))
+    assert np.nanmax(diff) <= tol, (columns[worst], np.nanmax(diff))
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+
+
+@pytest.mark.parametrize("name", ["orcasat", "cmg_pyramid_slew"])
+def test_compiled_equals_reference_over_600_s(name):
+    sim = build_simulation(load_scenario(name))
+    compiled = run(sim, duration_s=600.0)
+    reference = run(sim, duration_s=600.0, engine="reference")
+    assert compiled.error is None and reference.error is None
+    assert compiled.rows.shape[0] == 601
+    _assert_rows_equal(compiled.rows, reference.rows, compiled.columns)
+    if name == "cmg_pyramid_slew":
+        # The steering law is in the loop: the gimbals move and the spacecraft follows the command.
+        i = compiled.columns.index("cmg.delta_0 [rad]")
+        assert np.ptp(compiled.rows[:, i]) > 1e-3
+
+
+def test_chunk_length_does_not_change_the_result():
+    sim = build_simulation(load_scenario("orcasat"))
+    a = run(sim, duration_s=120.0)
+    b = run(dataclasses.replace(sim, chunk_s=17.0), duration_s=120.0)
+    # The orbit is re-propagated from each chunk's start: 1e-14 relative differences in r_I.
+    _assert_rows_equal(a.rows, b.rows, a.columns, tol=1e-12)
+
+
+class _TickCounter(FswBlock):
+    """A test-only block: counts ticks in its state and commands the magnetorquers with the on-board
+    time, so that the command timing can be read off the logs."""
+
+    name = "counter"
+    stage = "allocation"
+    states = (Signal("count", 1, "-"),)
+    logs = (Signal("count", 1, "-"), Signal("held_m_x", 1, "A m^2"), Signal("rate_seen_x", 1, "rad/s"))
+    commands = ("mtq.m_cmd",)
+
+    def step(self, ctx, x):
+        held = ctx.get("held.mtq.m_cmd")
+        m = bk.vec(1e-3 * ctx.t, 0.0 * ctx.t, 0.0 * ctx.t)
+        w = ctx.get("att.omega_BI_B")
+        return BlockStep(
+            x_next=x + 1.0,
+            publish={"cmd.mtq.m_cmd": m},
+            logs={"count": x[0], "held_m_x": held[0], "rate_seen_x": w[0]},
+        )
+
+
+@pytest.fixture
+def registered_counter():
+    builder = register_fsw_builder(lambda ctx: [_TickCounter()] if ctx.published_by("estimation") else [])
+    yield
+    FSW_BUILDERS.remove(builder)
+
+
+def test_a_block_added_by_registration_runs_in_the_loop_with_explicit_command_timing(registered_counter):
+    sc = load_scenario("orcasat")
+    sim = build_simulation(sc)
+    assert "counter" in [b.name for b in sim.flight_software.blocks]
+    raw = run(sim, duration_s=20.0)
+    c = {n: i for i, n in enumerate(raw.columns)}
+    rows = raw.rows
+    ticks = np.round(raw.t_s / sc.simulation.obc_period_s)
+    # The block's state counts the ticks before this one.
+    np.testing.assert_array_equal(rows[:, c["counter.count [-]"]], ticks)
+    # This tick's command is applied from this tick (the plant input of the row is the command computed
+    # at the row's time) ...
+    np.testing.assert_allclose(rows[:, c["mtq.m_cmd_x [A m^2]"]], 1e-3 * raw.t_s, rtol=0, atol=1e-15)
+    # ... and the held command the blocks see is the previous tick's (zero before the first tick).
+    T = sc.simulation.obc_period_s
+    np.testing.assert_allclose(rows[:, c["counter.held_m_x [A m^2]"]], 1e-3 * np.maximum(raw.t_s - T, 0.0), atol=1e-15)
+    # A control-side block sees this tick's estimate.
+    np.testing.assert_array_equal(rows[:, c["counter.rate_seen_x [rad/s]"]], rows[:, c["est.omega_BI_B_x [rad/s]"]])
+    # The reference path runs the same block.
+    ref = run(sim, duration_s=20.0, engine="reference")
+    _assert_rows_equal(rows, ref.rows, raw.columns)
+
+
+def test_one_library_serves_every_duration_and_chunk(tmp_path, monkeypatch):
+    """The compiled loop holds one tick and a loop whose count is a run-time argument: runs of any
+    duration or chunk length load the same library, and the cache gains no entry per duration."""
+    monkeypatch.setenv("ADCS_OPT_CACHE", str(tmp_path))
+    sim = build_simulation(load_scenario("orcasat"))
+    run(sim, duration_s=5.0)
+    entries = sorted(p.name for p in (tmp_path / "compiled").glob("*.so"))
+    for duration, chunk in ((13.0, 3000.0), (61.0, 7.0), (200.0, 50.0)):
+        assert run(dataclasses.replace(sim, chunk_s=chunk), duration_s=duration).error is None
+    assert sorted(p.name for p in (tmp_path / "compiled").glob("*.so")) == entries
+    plain, logged = sim.loop().tick_functions()
+    assert "n_rows" in driver_source(plain, logged)  # the row count is an argument, not a constant
+
+
+def test_quiet_tick_switch_equals_the_full_chain():
+    """Between sensor samples the chain runs its quiet variant (no measurement update in its code);
+    the switched Function gives the full chain's result on every tick, fresh or not, except the
+    on-board environment model, which is evaluated on fresh ticks and held in between."""
+    from adcs_opt.fsw.block import FswInitialConditions
+    from adcs_opt.fsw.chain import columns_of
+    from adcs_opt.sim.engine import environment_source
+
+    sim = build_simulation(load_scenario("orcasat"))
+    fsw, loop = sim.flight_software, sim.loop()
+    switched, full = fsw.function(), fsw._sx_function("full", quiet=False)
+    quiet = fsw._sx_function("quiet", quiet=True)
+    assert quiet.n_instructions() < 0.5 * full.n_instructions()  # the updates drop out of the quiet tick
+    state_cols = columns_of(fsw.state_signals)
+    log_cols = fsw.log_columns
+    held_x = np.array([c.startswith(("obc.held_sun_I", "obc.held_B_I")) for c in state_cols])
+    held_log = np.array([c.startswith(("obc.sun_I", "obc.B_I")) for c in log_cols])
+    rng = np.random.default_rng(0)
+    init = FswInitialConditions(
+        r_I=sim.r0_I, v_I=sim.v0_I, q_BI=sim.plant.x0[:4], omega_BI_B=sim.plant.x0[4:7], rng=rng
+    )
+    x_a = x_b = fsw.initial_state(init)
+    xs = np.concatenate([lay.sensor.initial_state(rng) for lay in sim.sensors])
+    env = environment_source(sim)(np.arange(31) * sim.obc_period_s)
+    last_fresh_logs = None
+    for k in range(30):
+        t = k * sim.obc_period_s
+        xs, y = loop.sensors(t, sim.plant.x0, env[:, k], sim.plant.p0, xs, rng.standard_normal(loop.nn_s))
+        xa, ua, la = (np.asarray(o).ravel() for o in switched(t, x_a, y))
+        xb, ub, lb = (np.asarray(o).ravel() for o in full(t, x_b, y))
+        np.testing.assert_allclose(xa[~held_x], xb[~held_x], rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(ua, ub, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(la[~held_log], lb[~held_log], rtol=1e-14, atol=1e-15)
+        if k % 10 == 0:  # every sensor is fresh: the models are evaluated
+            np.testing.assert_array_equal(la[held_log], lb[held_log])
+            last_fresh_logs = la[held_log]
+        else:
+            np.testing.assert_array_equal(la[held_log], last_fresh_logs)
+        x_a, x_b = xa, xb
