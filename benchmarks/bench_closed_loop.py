@@ -1,16 +1,24 @@
-"""Closed-loop ORCASat simulation speed: native (generated C via ctypes) vs CasADi's virtual machine.
+"""Closed-loop ORCASat simulation speed: the compiled loop against the per-tick reference path.
 
-The shipped ORCASat scenario (full environment, four disturbance torques, magnetorquers and wheel,
-sensors, TRIAD + MEKF at 10 Hz) over the same simulated span with both evaluation back-ends, in the
-same run; prints wall time, real-time factor and their ratio, and checks that both give the same
-trajectory.
+The shipped ORCASat scenario (IGRF-14, sun, eclipse, four disturbance torques, magnetorquers and the Y
+wheel, magnetometer + fine and coarse sun sensors + gyro, TRIAD + MEKF at 10 Hz, logging at 1 Hz):
 
-    python benchmarks/bench_closed_loop.py [duration_s]
+* the loop: one orbit with ``--engine compiled`` (real-time factor of the loop, as summary.json reports
+  it, build and compile apart), and the per-tick reference path over ``reference_s`` (it is slow);
+  their ratio, and the largest difference of their logged rows over that span (same seed, same noise);
+* the whole command: ``adcs-opt simulate orcasat`` wall time, with and without plots (subprocess);
+* memory: peak RSS of a 10-orbit ``adcs-opt simulate orcasat --no-plots`` (subprocess).
+
+    python benchmarks/bench_closed_loop.py [reference_s]
 """
+
 from __future__ import annotations
 
-import dataclasses
+import os
+import platform
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -20,32 +28,65 @@ from adcs_opt.sim.engine import run
 from adcs_opt.sim.setup import build_simulation
 
 
-def main(duration_s: float = 300.0) -> None:
-    scenario = load_scenario("orcasat")
-    t0 = time.perf_counter()
-    native = build_simulation(scenario, compile=True)
-    run(native, duration_s=1.0)  # compile (or load from the cache) outside the timing
-    setup_native = time.perf_counter() - t0
-    vm = dataclasses.replace(build_simulation(scenario, compile=False), compile=False)
+def _command(args: list[str]) -> tuple[float, float]:
+    """Wall time [s] and peak RSS [MB] of ``adcs-opt ARGS`` in a child process."""
+    code = (
+        "import resource, sys, time\n"
+        "from adcs_opt.cli import main\n"
+        "t0 = time.perf_counter()\n"
+        f"rc = main({args!r})\n"
+        "wall = time.perf_counter() - t0\n"
+        "print('BENCH', rc, wall, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    line = next(x for x in out.stdout.splitlines() if x.startswith("BENCH"))
+    _, rc, wall, rss = line.split()
+    if rc != "0":
+        raise SystemExit(f"adcs-opt {' '.join(args)} exited {rc}: {out.stderr[-500:]}")
+    return float(wall), float(rss)
 
-    results = {}
-    for name, sim in (("native", native), ("casadi vm", vm)):
-        t0 = time.perf_counter()
-        raw = run(sim, duration_s=duration_s)
-        wall = time.perf_counter() - t0
+
+def main(reference_s: float = 600.0) -> None:
+    sc = load_scenario("orcasat")
+    sim = build_simulation(sc)
+    orbit_s = sc.simulation.duration_s
+    run(sim, duration_s=1.0)  # compile (or load from the cache) outside the timing
+    comp = run(sim)
+    ref_c = run(sim, duration_s=reference_s)
+    ref = run(sim, duration_s=reference_s, engine="reference")
+    for raw in (comp, ref_c, ref):
         if raw.error:
-            raise SystemExit(f"{name} run failed: {raw.error}")
-        results[name] = (wall, raw)
-
-    print(f"ORCASat closed loop, {duration_s:.0f} s simulated, step {native.step_s} s, OBC {native.obc_period_s} s")
-    print(f"native set-up incl. compilation or cache load: {setup_native:.2f} s (not timed)")
-    print(f"{'back-end':12s} {'wall [s]':>10s} {'real-time x':>12s}")
-    for name, (wall, _) in results.items():
-        print(f"{name:12s} {wall:10.2f} {duration_s / wall:12.0f}")
-    ratio = results["casadi vm"][0] / results["native"][0]
-    dx = np.max(np.abs(results["native"][1].x - results["casadi vm"][1].x))
-    print(f"native / vm speed-up: {ratio:.1f}x; max state difference {dx:.1e}")
+            raise SystemExit(f"run failed: {raw.error}")
+    rtf_c = comp.t_s[-1] / comp.wall_time_s
+    rtf_r = ref.t_s[-1] / ref.wall_time_s
+    scale = np.maximum(1.0, np.nanmax(np.abs(ref.rows), axis=0))
+    diff = np.nanmax(np.where(np.isnan(ref.rows), 0.0, np.abs(ref_c.rows - ref.rows)) / scale)
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
+        f"{platform.python_version()}; {time.strftime('%Y-%m-%d')}"
+    )
+    print(f"ORCASat closed loop, step {sim.step_s} s, OBC {sim.obc_period_s} s, log {sim.log_period_s} s")
+    print(f"{'path':42s} {'simulated [s]':>13s} {'loop wall [s]':>13s} {'real-time x':>12s}")
+    print(
+        f"{'compiled loop (one native call per chunk)':42s} {comp.t_s[-1]:13.0f} {comp.wall_time_s:13.3f} {rtf_c:12.0f}"
+    )
+    print(f"{'reference per-tick path':42s} {ref.t_s[-1]:13.0f} {ref.wall_time_s:13.3f} {rtf_r:12.0f}")
+    print(f"compiled / reference: {rtf_c / rtf_r:.0f}x; build + compile (cached) {comp.build_time_s:.2f} s")
+    print(
+        f"largest difference of the logged rows over {reference_s:.0f} s (relative to each column's scale): {diff:.1e}"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        w_np, rss1 = _command(["simulate", "orcasat", "--quiet", "--no-plots", "--out", f"{tmp}/a"])
+        w_p, _ = _command(["simulate", "orcasat", "--quiet", "--out", f"{tmp}/b"])
+        w10, rss10 = _command(
+            ["simulate", "orcasat", "--quiet", "--no-plots", "--duration", str(10 * orbit_s), "--out", f"{tmp}/c"]
+        )
+    print(
+        f"whole command 'adcs-opt simulate orcasat': {w_p:.2f} s with plots, {w_np:.2f} s with --no-plots "
+        f"(peak RSS {rss1:.0f} MB)"
+    )
+    print(f"10 orbits --no-plots: {w10:.2f} s, peak RSS {rss10:.0f} MB")
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 300.0)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 600.0)

@@ -86,8 +86,53 @@ class EnvironmentKnots:
         r = np.concatenate([p[1][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
         v = np.concatenate([p[2][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
         env_k = np.concatenate([p[3][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
+        fast = self._aligned(t_grid, tk, env_k, r, v)
+        if fast is not None:
+            return fast
         i = np.clip(np.searchsorted(tk, t_grid, side="right") - 1, 0, tk.size - 2)
         w = (t_grid - tk[i]) / (tk[i + 1] - tk[i])
         env = np.where(w == 0.0, env_k[:, i], env_k[:, i] * (1.0 - w) + env_k[:, i + 1] * w)
         env[ENV_SLICES["r_I"]], env[ENV_SLICES["v_I"]] = hermite(t_grid, tk, r, v)
+        return env
+
+    def _aligned(self, t_grid, tk, env_k, r, v):
+        """The same interpolation by broadcasting when the grid starts on a knot and a whole number
+        ``p`` of its steps makes one knot interval (the usual case): no gather, ~3x faster."""
+        dt = t_grid[1] - t_grid[0]
+        p = int(round(self.step_s / dt))
+        k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
+        n_int = (t_grid.size - 1) // p
+        if (
+            p < 1
+            or abs(p * dt - self.step_s) > 1e-9 * self.step_s
+            or abs(tk[k0] - t_grid[0]) > 1e-9 * max(1.0, self.step_s)
+            or (t_grid.size - 1) % p
+            or k0 + n_int >= tk.size
+            or np.max(np.abs(t_grid - (t_grid[0] + dt * np.arange(t_grid.size)))) > 1e-6 * dt
+        ):
+            return None
+        s = np.arange(p) / p  # weights inside one knot interval (the knot itself first)
+        a, b = env_k[:, k0 : k0 + n_int], env_k[:, k0 + 1 : k0 + n_int + 1]
+        env = np.empty((env_k.shape[0], t_grid.size))
+        inner = a[:, :, None] * (1.0 - s) + b[:, :, None] * s
+        inner[:, :, 0] = a  # on a knot: the knot's own values
+        env[:, :-1] = inner.reshape(env_k.shape[0], -1)
+        env[:, -1] = env_k[:, k0 + n_int]
+        h = self.step_s
+        s2, s3 = s * s, s * s * s
+        basis = np.array([2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h])
+        dbasis = np.array([(6 * s2 - 6 * s) / h, 3 * s2 - 4 * s + 1, (-6 * s2 + 6 * s) / h, 3 * s2 - 2 * s])
+        y = np.stack(
+            [r[:, k0 : k0 + n_int], v[:, k0 : k0 + n_int], r[:, k0 + 1 : k0 + n_int + 1], v[:, k0 + 1 : k0 + n_int + 1]]
+        )
+        dy = np.stack(
+            [r[:, k0 : k0 + n_int], v[:, k0 : k0 + n_int], r[:, k0 + 1 : k0 + n_int + 1], v[:, k0 + 1 : k0 + n_int + 1]]
+        )
+        pos = np.einsum("jp,jcn->cnp", basis, y)
+        vel = np.einsum("jp,jcn->cnp", dbasis, dy)
+        pos[:, :, 0], vel[:, :, 0] = r[:, k0 : k0 + n_int], v[:, k0 : k0 + n_int]
+        env[ENV_SLICES["r_I"], :-1] = pos.reshape(3, -1)
+        env[ENV_SLICES["v_I"], :-1] = vel.reshape(3, -1)
+        env[ENV_SLICES["r_I"], -1] = r[:, k0 + n_int]
+        env[ENV_SLICES["v_I"], -1] = v[:, k0 + n_int]
         return env

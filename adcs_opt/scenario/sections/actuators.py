@@ -48,7 +48,6 @@ from adcs_opt.models.plant import PlantComponent
 from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.reader import TableReader, check_directions
 from adcs_opt.sizing.catalogue import wheel_motor
-from adcs_opt.synthesis.gimbal_lqr import design_gimbal_speed_loop
 
 RPM = math.pi / 30.0
 WHEEL_TYPES = ("single_y", "orthogonal_1", "orthogonal_2", "orthogonal_3", "pyramid", "custom")
@@ -216,6 +215,9 @@ def build_actuator_components(config: ActuatorsConfig) -> list[PlantComponent]:
         geo = ARCHITECTURES[c.architecture](
             c.h_Nms, c.skew_rad, J_gimbal=c.J_gimbal, rate_max=c.rate_max, accel_max=c.accel_max
         )
+        # python-control is imported only by a scenario that synthesises a gimbal loop.
+        from adcs_opt.synthesis.gimbal_lqr import design_gimbal_speed_loop
+
         q_rate, q_int, r_v = c.lqr_weights
         design = design_gimbal_speed_loop(c.gimbal_motor, J_load=c.J_gimbal, q_rate=q_rate, q_int=q_int, r_voltage=r_v)
         out.append(CMGCluster(geo, c.gimbal_motor, design.gains, name="cmg", delta0=c.delta0))
