@@ -16,6 +16,8 @@ import tomllib
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adcs_opt.cli import main
 from adcs_opt.scenario import ScenarioError, load_scenario, parse_scenario, scenario_text
@@ -152,6 +154,43 @@ def test_table_errors_name_key_value_and_allowed(table, key, match):
     with pytest.raises(ScenarioError, match=match) as info:
         parse_scenario(_orcasat_with(table))
     assert info.value.key == f"montecarlo.{key}"
+
+
+_values = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(2**70), max_value=2**70),
+    st.sampled_from(["normal", "uniform", "truncated_normal", "gauss", "", "per_run", "fixed"]),
+    st.lists(st.floats(min_value=-2e3, max_value=2e3), max_size=3),
+    st.booleans(),
+    st.dictionaries(st.sampled_from(["distribution", "sigma", "bounds", "x"]), st.floats(), max_size=2),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.dictionaries(
+        st.sampled_from([*mc.QUANTITIES, "seed", "noise_seed", "other"]),
+        st.one_of(
+            _values,
+            st.fixed_dictionaries(
+                {"distribution": st.sampled_from(["normal", "uniform", "truncated_normal", "beta"])},
+                optional={"sigma": _values, "bounds": _values},
+            ),
+        ),
+        max_size=4,
+    )
+)
+def test_any_table_parses_or_names_a_montecarlo_key(table):
+    try:
+        cfg = parse_scenario(_orcasat_with(table)).sections["montecarlo"]
+    except ScenarioError as exc:
+        assert exc.key.startswith("montecarlo"), exc.key
+        return
+    for d in cfg.dispersions:  # accepted: every draw is finite and within the bounds
+        x = d.draw(np.random.default_rng(0), 100)
+        assert np.all(np.isfinite(x))
+        if d.bounds is not None:
+            assert d.bounds[0] <= x.min() and x.max() <= d.bounds[1]
 
 
 @pytest.mark.parametrize("kind", ["magnetometer", "gyro"])
