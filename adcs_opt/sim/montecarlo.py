@@ -78,10 +78,9 @@ def is_timing_column(name: str) -> bool:
 #: Row columns that identify a run or report on it, not metrics.
 ID_COLUMNS = ("run", "seed", "error", "scenario", "completed")
 
-_NOISE_STREAM = 0  #: spawn-key stream of the noise seed; quantity k of QUANTITIES uses stream k + 1
+_NOISE_STREAM = 0  #: spawn-key stream of the noise seed (a quantity's stream: :func:`_quantity_stream`)
 _AXES = "xyz"
 _MAX_SEED = 2**63 - 1
-_MAX_RATE_RAD_S = 100.0  # adcs_opt.scenario.loader.MAX_RATE_RAD_S
 
 
 # ---------------------------------------------------------------------------------------- draws
@@ -109,6 +108,12 @@ def _generator(seed: int, index: int, stream: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
 
 
+def _quantity_stream(name: str) -> int:
+    """Spawn-key stream of a dispersed quantity: from its name, so that adding, removing or
+    reordering quantities never changes the draws of the others."""
+    return 1 + int.from_bytes(hashlib.sha256(name.encode()).digest()[:4], "little")
+
+
 def draw_run(scenario: Scenario, index: int) -> RunDraw:
     """The draws of run ``index`` (a pure function of the scenario and the index)."""
     if index < 0:
@@ -119,9 +124,8 @@ def draw_run(scenario: Scenario, index: int) -> RunDraw:
         noise_seed = int(_generator(seed, index, _NOISE_STREAM).integers(0, _MAX_SEED, endpoint=True))
     else:
         noise_seed = scenario.simulation.seed
-    names = list(QUANTITIES)
     draws = {
-        d.name: d.draw(_generator(seed, index, names.index(d.name) + 1), QUANTITIES[d.name].size)
+        d.name: d.draw(_generator(seed, index, _quantity_stream(d.name)), QUANTITIES[d.name].size)
         for d in cfg.dispersions
     }
     return RunDraw(index=index, seed=noise_seed, draws=draws)
@@ -140,7 +144,7 @@ def dispersed_scenario(scenario: Scenario, draw: RunDraw) -> tuple[Scenario, dic
     loader's limits (a body rate above 100 rad/s, a non-physical inertia).
     """
     from adcs_opt.models.attitude import quat_mul, rotation_vector_to_quat
-    from adcs_opt.scenario.loader import check_inertia
+    from adcs_opt.scenario.loader import MAX_RATE_RAD_S, check_inertia
 
     values: dict[str, float] = {}
     sim_cfg = dataclasses.replace(scenario.simulation, seed=draw.seed)
@@ -148,9 +152,9 @@ def dispersed_scenario(scenario: Scenario, draw: RunDraw) -> tuple[Scenario, dic
     d = draw.draws
     if "initial_rate_deg_s" in d:
         w = init.omega_BI_B + np.radians(d["initial_rate_deg_s"])
-        if np.max(np.abs(w)) > _MAX_RATE_RAD_S:
+        if np.max(np.abs(w)) > MAX_RATE_RAD_S:
             raise ScenarioError(
-                "montecarlo.initial_rate_deg_s", w.tolist(), f"dispersed rates must stay within {_MAX_RATE_RAD_S} rad/s"
+                "montecarlo.initial_rate_deg_s", w.tolist(), f"dispersed rates must stay within {MAX_RATE_RAD_S} rad/s"
             )
         init = dataclasses.replace(init, omega_BI_B=w)
         values.update({f"initial_rate_{a} [deg/s]": float(v) for a, v in zip(_AXES, np.degrees(w))})

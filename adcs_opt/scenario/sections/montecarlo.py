@@ -96,7 +96,7 @@ class QuantitySpec:
     doc: str = ""
 
 
-#: Sub-table -> spec, in the order the draws are made (each quantity has its own random stream).
+#: Sub-table -> spec (each quantity draws from its own random stream, keyed by its name).
 QUANTITIES: dict[str, QuantitySpec] = {
     "initial_rate_deg_s": QuantitySpec(3, 1000.0, doc="offset of initial_state.omega_BI_B_rad_s [deg/s]"),
     "initial_attitude_deg": QuantitySpec(3, 180.0, doc="body-frame rotation vector applied to initial_state.q"),
