@@ -70,6 +70,11 @@ class Contribution:
     first_moment_B : ``sum m r`` of the deployable about the hub's centre of mass, body frame [kg m].
     first_moment_dot_B : its rate [kg m/s] (None: fixed).
     outputs : logged quantities, ``{output name: expression}`` matching the component's ``outputs``.
+    power_consumed_W : electrical power the component draws from the power bus [W] (actuators,
+        sensors, the on-board computer), or None.
+    power_generated_W : electrical power the component delivers to the power bus [W] (solar
+        panels), or None. :func:`build_plant` sums both over all components (see
+        :meth:`PlantComponent.store_energy`).
     """
 
     x_dot: Any = None
@@ -82,6 +87,8 @@ class Contribution:
     first_moment_B: Any = None
     first_moment_dot_B: Any = None
     outputs: dict[str, Any] = field(default_factory=dict)
+    power_consumed_W: Any = None
+    power_generated_W: Any = None
 
 
 class PlantComponent(ABC):
@@ -91,9 +98,14 @@ class PlantComponent(ABC):
     effects, so it can be called with numpy arrays or CasADi symbols. A deployable that reports its
     mass (``Contribution.mass_kg``) sets ``hub_mass_kg``, the mass [kg] of the body it is attached
     to (the spacecraft without its deployables); all such components of one plant must agree.
+
+    An energy store (a battery) sets ``stores_energy = True`` and implements :meth:`store_energy`:
+    its states' derivatives depend on the net power of the bus, which is known only after every
+    other component has been evaluated.
     """
 
     hub_mass_kg: float | None = None
+    stores_energy: bool = False
 
     name: str = "component"
     states: tuple[Signal, ...] = ()
@@ -117,6 +129,15 @@ class PlantComponent(ABC):
     def evaluate(self, ctx: PlantContext, x: Any, u: Any, p: Any) -> Contribution:
         """Contribution at one instant; ``x``, ``u``, ``p`` are this component's own slices."""
 
+    def store_energy(self, ctx: PlantContext, x: Any, u: Any, p: Any, *, net_power_W: Any) -> Contribution:
+        """Contribution of an energy store (``stores_energy = True``) given the bus's net power.
+
+        ``net_power_W`` is ``sum power_generated_W - sum power_consumed_W`` over all the other
+        components [W]; the returned Contribution replaces the one of :meth:`evaluate` (it must not
+        report power itself).
+        """
+        raise NotImplementedError(f"component {self.name!r} sets stores_energy but does not implement store_energy")
+
 
 def _size(signals: Sequence[Signal]) -> int:
     return sum(s.size for s in signals)
@@ -134,6 +155,8 @@ ATTITUDE_STATES = (
     Signal("omega_BI_B", 3, "rad/s"),
 )
 BASE_PARAMETERS = (Signal("J_B", 6, "kg m^2", ("xx", "yy", "zz", "xy", "xz", "yz")),)
+#: Logged when any component reports power: the bus totals [W] (consumed, generated).
+BUS_OUTPUTS = (Signal("power_consumed", 1, "W"), Signal("power_generated", 1, "W"))
 BASE_OUTPUTS = (
     Signal("tau_ext_B", 3, "N m"),
     Signal("h_dev_B", 3, "N m s"),
@@ -247,6 +270,36 @@ def _composite_inertia_terms(contributions: Sequence[Contribution], hub_mass_kg:
     return fn(S_tot, S_dot, mass)
 
 
+def _power_bus(components, contributions, slices, ctx, x, u, p):
+    """Sum the power the contributions report and evaluate the energy store on the net.
+
+    Returns ``(contributions, (consumed, generated))`` with the store's contribution replaced, or
+    ``(contributions, None)`` when no component reports power. At most one component may store
+    energy (how a surplus would be split between stores is not modelled).
+    """
+    stores = [i for i, c in enumerate(components) if c.stores_energy]
+    if len(stores) > 1:
+        raise ValueError(
+            f"plant components {[components[i].name for i in stores]} all store energy; allowed: one energy store"
+        )
+    consumed, generated, reported = 0.0, 0.0, bool(stores)
+    for con in contributions:
+        if con.power_consumed_W is not None:
+            consumed, reported = consumed + con.power_consumed_W, True
+        if con.power_generated_W is not None:
+            generated, reported = generated + con.power_generated_W, True
+    if not reported:
+        return contributions, None
+    contributions = list(contributions)
+    for i in stores:
+        c, (s_x, s_u, s_p) = components[i], slices[i]
+        con = c.store_energy(ctx, x[s_x], u[s_u], p[s_p], net_power_W=generated - consumed)
+        if con.power_consumed_W is not None or con.power_generated_W is not None:
+            raise ValueError(f"energy store {c.name!r} reports bus power itself; allowed: states and outputs only")
+        contributions[i] = con
+    return contributions, (consumed, generated)
+
+
 @dataclass(frozen=True)
 class Plant:
     """The assembled plant: CasADi Functions plus the layout of their vectors."""
@@ -316,6 +369,10 @@ def build_plant(
     and first moment (booms, aero panels) are combined into one composite centre of mass
     :func:`composite_centre_of_mass`, whose parallel-axis term is subtracted once from the summed
     inertia; every component then sees that centre of mass as ``ctx.r_cm_B``.
+
+    Components that report ``power_consumed_W`` / ``power_generated_W`` feed one power bus: the
+    plant logs the totals (``power_consumed [W]``, ``power_generated [W]``) and an energy store
+    (``PlantComponent.stores_energy``, at most one) is evaluated on their difference.
     """
     names = [c.name for c in components]
     dupes = {n for n in names if names.count(n) > 1}
@@ -366,6 +423,10 @@ def build_plant(
         J_dot = -P_dot if J_dot is None else J_dot - P_dot
     if J_total is not J_base:
         ctx, contributions = evaluate_all(J_total, r_cm)
+    # Power bus (like the composite centre of mass, a pass over all contributions): the reported
+    # consumed and generated powers are summed, and an energy store sees their difference, so the
+    # battery is integrated by the same RK4 as the attitude; the totals are logged (BUS_OUTPUTS).
+    contributions, bus = _power_bus(components, contributions, slices, ctx, x, u, p)
 
     tau = ca.SX.zeros(3)
     h_dev = ca.SX.zeros(3)
@@ -402,6 +463,9 @@ def build_plant(
             if s.name not in con.outputs:
                 raise ValueError(f"component {c.name!r} declares output {s.name!r} but did not return it")
             y_parts.append(con.outputs[s.name])
+    if bus is not None:
+        output_signals += BUS_OUTPUTS
+        y_parts += [bus[0] + ca.SX(0), bus[1] + ca.SX(0)]
     y = ca.vertcat(*y_parts)
 
     args, arg_names = [t, x, u, env, p], ["t", "x", "u", "env", "p"]

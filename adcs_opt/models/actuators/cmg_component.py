@@ -154,4 +154,5 @@ class CMGCluster(PlantComponent):
                 "singularity": bk.sqrt(bk.fmax(det, 0.0)),
                 "power": power,
             },
+            power_consumed_W=power,
         )

@@ -157,5 +157,8 @@ class Magnetorquer(PlantComponent):
         pw = coil_power(i, P)
         total = pw[0] if P.n_coils == 1 else vsum(pw)
         return Contribution(
-            x_dot=x_dot, tau_B=tau, outputs={"dipole_B": m_B, "current": i, "torque_B": tau, "power": total}
+            x_dot=x_dot,
+            tau_B=tau,
+            outputs={"dipole_B": m_B, "current": i, "torque_B": tau, "power": total},
+            power_consumed_W=total,
         )

@@ -239,4 +239,5 @@ class WheelCluster(PlantComponent):
             "motor_torque": tq,
             "power": vsum(electrical_power(i_a, m)),
         }
+        con.power_consumed_W = con.outputs["power"]
         return con
