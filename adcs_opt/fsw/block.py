@@ -126,6 +126,7 @@ class FswBlock(ABC):
     #: sample periods [s] whose freshness gates what the block publishes (the sensing block's): on a
     #: tick where none is fresh the chain runs its quiet variant (:attr:`FswContext.quiet`)
     gated_periods: tuple[float, ...] = ()
+    emits_c: bool = True  #: False: the block has no C form and ``adcs-opt codegen`` refuses the chain, naming it
 
     @property
     def state_size(self) -> int:
