@@ -199,3 +199,42 @@ class FlightSoftware:
         index = ca.if_else(any_fresh(t, periods) > 0.5, 1, 0)
         out = switch(index, t, x, y)
         return ca.Function(name, [t, x, y], list(out), ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
+
+    def block_functions(self, *, quiet: bool = False) -> tuple[ca.Function, ...]:
+        """One Function per block, in chain order: each block callable on its own (the C export's entry points).
+
+        ``adcs_fsw_<block>(t, x, <bus keys>) -> (x_next, <published keys>, <log signals>)``: the block's
+        :meth:`~adcs_opt.fsw.block.FswBlock.step` on a symbolic bus of every key published before it
+        (``meas.*``, ``held.*`` and the earlier blocks' publications), keeping as inputs only the bus keys
+        its outputs depend on. Inputs and outputs are named by their bus keys (``x`` / ``x_next`` only for a
+        block with states, logs ``log.<column prefix>``: ``log.est.q_BI``). ``quiet`` builds the
+        quiet-tick variant (:class:`~adcs_opt.fsw.block.FswContext`).
+        """
+        sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
+        sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})
+        functions = []
+        for b in self.blocks:
+            t = ca.SX.sym("t")
+            x = ca.SX.sym("x", b.state_size)
+            bus = {k: ca.SX.sym(k, *shape) for k, shape in sizes.items()}
+            st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), quiet=quiet), x)
+            outs = ([("x_next", ca.SX(st.x_next))] if b.state_size else []) + [
+                (k, ca.SX(v)) for k, v in st.publish.items()
+            ]
+            outs += [(f"log.{sig.name}", ca.SX(st.logs[s.name])) for s, sig in zip(b.logs, b.log_signals())]
+            expr = ca.vertcat(*[ca.vec(e) for _, e in outs]) if outs else ca.SX(0, 1)
+            used = [k for k, v in bus.items() if ca.depends_on(expr, ca.vec(v))]
+            ins = [("t", t)] + ([("x", x)] if b.state_size else []) + [(k, bus[k]) for k in used]
+            f = ca.Function(
+                f"adcs_fsw_{b.name}",
+                [v for _, v in ins],
+                [v for _, v in outs],
+                [n for n, _ in ins],
+                [n for n, _ in outs],
+                {"allow_duplicate_io_names": True},  # a gating block republishes the meas.* keys it reads
+            )
+            if f.has_free():
+                raise FlightSoftwareError(f"block {b.name!r} has free symbols: {f.get_free()}")
+            functions.append(f)
+            sizes.update({k: (ca.SX(v).size1(), ca.SX(v).size2()) for k, v in st.publish.items()})
+        return tuple(functions)
