@@ -44,7 +44,7 @@ class SensorSample:
 class Sensor(ABC):
     """Base class of the sensor models.
 
-    Subclasses set ``name``, ``period_s`` and ``failure`` (usually as dataclass fields) and define
+    Subclasses set ``name``, ``period_s``, ``failure`` and ``power_W`` (usually as dataclass fields) and define
     ``measurement_outputs`` (the measured fields, without ``valid``), ``own_states``,
     ``own_noise_size`` and :meth:`measure` (the healthy sensor). The base class adds the validity
     flag, the failure injection of :mod:`adcs_opt.models.sensors.failures` and, for ``freeze``, the
@@ -54,6 +54,7 @@ class Sensor(ABC):
     name: str
     period_s: float
     failure: FailureConfig
+    power_W: float  #: electrical power drawn from the bus [W] (a constant load in the power analysis)
 
     measurement_outputs: tuple[Signal, ...] = ()
     own_states: tuple[Signal, ...] = ()
@@ -126,6 +127,7 @@ class Sensor(ABC):
 
     def _check_common(self) -> None:
         check_positive(f"{type(self).__name__}.period_s", self.period_s)
+        check_positive(f"{type(self).__name__}.power_W", self.power_W, allow_zero=True)
         if not isinstance(self.failure, FailureConfig):
             raise SensorParameterError(f"{type(self).__name__}.failure = {self.failure!r}; expected a FailureConfig")
         if self.failure.mode == "bias" and len(self.failure.bias) != self.measurement_outputs[0].size:

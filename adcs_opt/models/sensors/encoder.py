@@ -43,6 +43,8 @@ class GimbalEncoder(Sensor):
     sigma_rad: float = 0.005 * _DEG
     lsb_rad: float = 360.0 / 2**16 * _DEG
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W]; 0: read by the CMG electronics, counted in the gimbal motor idle power
+    power_W: float = 0.0
 
     def __post_init__(self):
         if not (isinstance(self.n_gimbals, int) and self.n_gimbals >= 1):

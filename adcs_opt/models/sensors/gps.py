@@ -32,6 +32,8 @@ class GPS(Sensor):
     sigma_r_m: float = 10.0
     sigma_v_m_s: float = 0.1
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: a NovAtel OEM719-class receiver, ~0.9-1.2 W; not from the catalogue)
+    power_W: float = 1.0
 
     measurement_outputs = (Signal("r_I", 3, "m"), Signal("v_I", 3, "m/s"))
     own_noise_size = 6

@@ -56,6 +56,8 @@ class Gyro(Sensor):
     range_rad_s: float = np.deg2rad(300.0)
     lsb_rad_s: float = 0.0
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: three ADXRS453-class rate sensors, ~30 mW each; not from the catalogue)
+    power_W: float = 0.1
 
     measurement_outputs = (Signal("omega_B", 3, "rad/s"),)
     own_states = (Signal("bias", 3, "rad/s"),)

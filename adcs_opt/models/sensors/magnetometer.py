@@ -45,6 +45,9 @@ class Magnetometer(Sensor):
     range_T: float = 100e-6
     lsb_T: float = 5e-9
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: an RM3100-class magneto-inductive sensor with its driver; not from the
+    #: catalogue)
+    power_W: float = 0.05
 
     measurement_outputs = (Signal("B_B", 3, "T"),)
     own_noise_size = 3

@@ -58,6 +58,8 @@ class NadirSensor(Sensor):
     fov_rad: float = np.deg2rad(130.0)
     sigma_rad: float = np.deg2rad(0.2) / 3.0
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: a CubeSense-class Earth/horizon sensor; not from the catalogue)
+    power_W: float = 0.15
 
     measurement_outputs = (Signal("nadir_B", 3, "-"), Signal("roll_pitch", 2, "rad", ("roll", "pitch")))
     own_noise_size = 2

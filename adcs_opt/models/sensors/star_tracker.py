@@ -52,6 +52,8 @@ class StarTracker(Sensor):
     earth_exclusion_rad: float = np.deg2rad(20.0)
     max_rate_rad_s: float = np.deg2rad(1.0)
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: a CubeSat star tracker, 0.3-1 W; not from the catalogue)
+    power_W: float = 0.5
 
     measurement_outputs = (Signal("q_BI", 4, "-", ("1", "2", "3", "4")),)
     own_noise_size = 3

@@ -61,6 +61,8 @@ class FineSunSensor(Sensor):
     misalignment_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_illumination: float = 0.5
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: a digital fine sun sensor, ~10-100 mW; not from the catalogue)
+    power_W: float = 0.05
 
     measurement_outputs = (Signal("sun_B", 3, "-"),)
     own_noise_size = 2
@@ -138,6 +140,8 @@ class CoarseSunSensors(Sensor):
     min_signal: float = 0.1
     lit_threshold: float = 0.02
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W] (estimate: photodiodes and their ADC channels; not from the catalogue)
+    power_W: float = 0.01
 
     def __post_init__(self):
         n = np.asarray(self.normals_B, dtype=float)

@@ -50,6 +50,8 @@ class WheelTachometer(Sensor):
     sigma_rad_s: float = 1.0 * _RPM
     lsb_rad_s: float = 0.5 * _RPM
     failure: FailureConfig = field(default_factory=FailureConfig)
+    #: electrical power [W]; 0: read by the wheel electronics, counted in the motor idle power
+    power_W: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.wheels, WheelCluster):
