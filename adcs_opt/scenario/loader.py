@@ -337,12 +337,16 @@ def _read_scenario_file(p: Path) -> str:
 def load_scenario(source: str | Path) -> Scenario:
     """Load a scenario from a TOML file path, or a shipped scenario by name (``"orcasat"``)."""
     p = Path(source)
+    base = None
     if p.suffix == ".toml" or p.exists():
-        text, name = _read_scenario_file(p), p.stem
+        text, name, base = _read_scenario_file(p), p.stem, p.resolve().parent
     else:
         text, name = scenario_text(str(source)), str(source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("scenario", str(source), f"not valid TOML: {exc}") from None
+    control = data.get("control")
+    if base is not None and isinstance(control, dict) and isinstance(control.get("gains_file"), str):
+        control["gains_file"] = str(base / control["gains_file"])  # relative to the scenario file
     return parse_scenario(data, name=name)
