@@ -47,13 +47,15 @@ class QuaternionFeedback(FswBlock):
     ----------
     J_B : (3, 3) inertia the law is designed for [kg m^2].
     natural_frequency_rad_s, damping_ratio : closed-loop ``wn`` [rad/s] and ``zeta`` [-] per axis.
+    Kp, Kd : (3, 3) gains [N m], [N m s/rad] replacing ``2 wn^2 J`` and ``2 zeta wn J`` (from a gains
+        file of ``adcs-opt synth``, which verifies the closed loop they give).
     """
 
     name = "ctrl"
     stage = "control"
     logs = (Signal("tau_B", 3, "N m"), Signal("pointing_error", 1, "rad"))
 
-    def __init__(self, J_B, *, natural_frequency_rad_s: float, damping_ratio: float):
+    def __init__(self, J_B, *, natural_frequency_rad_s: float, damping_ratio: float, Kp=None, Kd=None):
         J = np.asarray(J_B, dtype=float)
         if J.shape != (3, 3) or not np.all(np.isfinite(J)) or np.min(np.linalg.eigvalsh(0.5 * (J + J.T))) <= 0:
             raise ValueError(f"QuaternionFeedback.J_B = {J_B!r}; expected a symmetric positive-definite 3 x 3")
@@ -64,6 +66,12 @@ class QuaternionFeedback(FswBlock):
         self.wn, self.zeta = float(natural_frequency_rad_s), float(damping_ratio)
         self.Kp = 2.0 * self.wn**2 * J
         self.Kd = 2.0 * self.zeta * self.wn * J
+        for field, K in (("Kp", Kp), ("Kd", Kd)):
+            if K is not None:
+                K = np.asarray(K, dtype=float)
+                if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+                    raise ValueError(f"QuaternionFeedback.{field} = {K!r}; expected a finite 3 x 3 matrix")
+                setattr(self, field, K)
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         q = ctx.get("att.q_BI", reader=self.name)
