@@ -144,6 +144,8 @@ def control(ctx: FswBuildContext):
             ctx.scenario.spacecraft.inertia_B,
             natural_frequency_rad_s=cfg.natural_frequency_rad_s,
             damping_ratio=cfg.damping_ratio,
+            Kp=getattr(cfg, "Kp", None),  # [control] gains_file
+            Kd=getattr(cfg, "Kd", None),
         )
     ]
 
