@@ -18,7 +18,10 @@ CMG steering law (:class:`~adcs_opt.models.sensors.GimbalEncoder`).
 Ranges accepted at load (outside them the value is not a physical sensor, or later arithmetic would
 overflow or divide by zero):
 
-* every table: ``period_s`` (0, 3600]; ``boresight`` a direction (norm 1e-6 .. 1e6); ``fail_at_s``
+* every table: ``power_W`` [0, 100], the electrical power the sensor draws (a constant load of the
+  ``[power]`` analysis; default: the model's estimate, e.g. 0.05 W for the magnetometer, 0 for the
+  wheel tachometer and gimbal encoder, which the actuator electronics read); ``period_s`` (0, 3600];
+  ``boresight`` a direction (norm 1e-6 .. 1e6); ``fail_at_s``
   [0, 1e8]; ``misalignment_deg`` components at most 90 in magnitude; ``scale`` (scale-factor errors)
   components at most 1; ``failure_bias`` components at most 2 (unit-vector sensors), 1e-3 T
   (magnetometer), 10 rad/s (gyro, tachometer), 1e5 m (GPS).
@@ -68,6 +71,7 @@ MAX_PERIOD_S = 3600.0  #: longest sample period [s]
 MAX_FAIL_AT_S = 1e8  #: the longest run (``simulation.duration_s``) [s]
 MAX_MISALIGNMENT_DEG = 90.0
 MAX_SCALE_ERROR = 1.0  #: scale-factor error, fraction (1 = 100 %)
+MAX_POWER_W = 100.0  #: largest electrical power of one sensor [W]
 SENSOR_KINDS = ("fine_sun", "coarse_sun", "magnetometer", "gyro", "nadir", "star_tracker", "gps")
 TACHOMETER_KIND = "wheel_tachometer"
 ENCODER_KIND = "gimbal_encoder"
@@ -90,6 +94,7 @@ class TachometerConfig:
     sigma_rad_s: float = 1.0 * _RPM
     lsb_rad_s: float = 0.5 * _RPM
     failure: FailureConfig = field(default_factory=FailureConfig)
+    power_W: float = WheelTachometer.power_W
 
     def bind(self, wheels: WheelCluster) -> WheelTachometer:
         """The tachometer of ``wheels`` (raises :class:`SensorParameterError` for a bad bias length)."""
@@ -100,6 +105,7 @@ class TachometerConfig:
             sigma_rad_s=self.sigma_rad_s,
             lsb_rad_s=self.lsb_rad_s,
             failure=self.failure,
+            power_W=self.power_W,
         )
 
 
@@ -111,6 +117,7 @@ class EncoderConfig:
     period_s: float = 0.1
     sigma_rad: float = GimbalEncoder.sigma_rad
     lsb_rad: float = GimbalEncoder.lsb_rad
+    power_W: float = GimbalEncoder.power_W
 
     def bind(self, cmg) -> GimbalEncoder:
         """The encoder of the CMG cluster ``cmg`` (a :class:`~adcs_opt.models.actuators.cmg_component.CMGCluster`)."""
@@ -121,6 +128,7 @@ class EncoderConfig:
             period_s=self.period_s,
             sigma_rad=self.sigma_rad,
             lsb_rad=self.lsb_rad,
+            power_W=self.power_W,
         )
 
 
@@ -164,6 +172,7 @@ def _failure(r: TableReader, primary_size: int | None, bias_max_abs: float) -> F
 def _build(r: TableReader, cls, primary_size: int, bias_max_abs: float, **kw) -> Sensor:
     """The sensor ``cls(**kw)`` with its failure-injection keys (primary output of ``primary_size``)."""
     kw["failure"] = _failure(r, primary_size, bias_max_abs)
+    kw["power_W"] = r.number("power_W", cls.power_W, ge=0.0, le=MAX_POWER_W)
     try:
         return cls(**kw)
     except SensorParameterError as exc:
@@ -285,7 +294,10 @@ def _tachometer(r: TableReader) -> TachometerConfig:
         failure = _failure(r, None, 10.0)  # one bias entry per wheel: checked when bound to [actuators.wheels]
     except SensorParameterError as exc:
         raise ScenarioError(r.key("failure_bias"), r.data.get("failure_bias"), str(exc)) from exc
-    return TachometerConfig(name=name, period_s=period, sigma_rad_s=sigma, lsb_rad_s=lsb, failure=failure)
+    power = r.number("power_W", d.power_W, ge=0.0, le=MAX_POWER_W)
+    return TachometerConfig(
+        name=name, period_s=period, sigma_rad_s=sigma, lsb_rad_s=lsb, failure=failure, power_W=power
+    )
 
 
 def _encoder(r: TableReader) -> EncoderConfig:
@@ -295,6 +307,7 @@ def _encoder(r: TableReader) -> EncoderConfig:
         period_s=r.number("period_s", d.period_s, gt=0, le=MAX_PERIOD_S),
         sigma_rad=r.number("sigma_deg", d.sigma_rad / _DEG, ge=0, le=10.0) * _DEG,
         lsb_rad=r.number("lsb_deg", d.lsb_rad / _DEG, ge=0, le=10.0) * _DEG,
+        power_W=r.number("power_W", d.power_W, ge=0.0, le=MAX_POWER_W),
     )
 
 
