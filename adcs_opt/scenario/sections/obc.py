@@ -2,7 +2,9 @@
 
 Keys: ``igrf_degree`` (1..13, default 10), ``gps_reset_interval_s`` ((0, 1e8], default 60),
 ``never_reset`` (default false; true disables GPS resets), ``propagator_substeps`` (RK4 steps per
-on-board tick, 1..1000, default 1).
+on-board tick, 1..1000, default 1), ``power_W`` (the computer's electrical power, a constant load of
+the ``[power]`` analysis, [0, 100] W, default 0.4 W: an estimate for a CubeSat OBC such as the ISIS
+iOBC or GomSpace NanoMind class, 0.2-0.5 W; not from the component catalogue).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ class ObcConfig:
     igrf_degree: int = 10
     gps_reset_interval_s: float = 60.0
     propagator_substeps: int = 1
+    power_W: float = 0.4  #: electrical power [W] (estimate, see the module docstring)
 
 
 def parse_obc(reader: TableReader) -> ObcConfig:
@@ -30,8 +33,9 @@ def parse_obc(reader: TableReader) -> ObcConfig:
     if reader.boolean("never_reset", False):
         interval = float("inf")
     substeps = reader.integer("propagator_substeps", 1, ge=1, le=1000)
+    power = reader.number("power_W", ObcConfig.power_W, ge=0.0, le=100.0)
     reader.finish()
-    return ObcConfig(igrf_degree=degree, gps_reset_interval_s=interval, propagator_substeps=substeps)
+    return ObcConfig(igrf_degree=degree, gps_reset_interval_s=interval, propagator_substeps=substeps, power_W=power)
 
 
 def build_obc(config: ObcConfig, *, epoch_utc: _dt.datetime, gps_name: str = "gps") -> OnboardComputer:
