@@ -129,12 +129,14 @@ class PlantComponent(ABC):
     def evaluate(self, ctx: PlantContext, x: Any, u: Any, p: Any) -> Contribution:
         """Contribution at one instant; ``x``, ``u``, ``p`` are this component's own slices."""
 
-    def store_energy(self, ctx: PlantContext, x: Any, u: Any, p: Any, *, net_power_W: Any) -> Contribution:
-        """Contribution of an energy store (``stores_energy = True``) given the bus's net power.
+    def store_energy(
+        self, ctx: PlantContext, x: Any, u: Any, p: Any, *, consumed_W: Any, generated_W: Any
+    ) -> Contribution:
+        """Contribution of an energy store (``stores_energy = True``) given the bus's totals.
 
-        ``net_power_W`` is ``sum power_generated_W - sum power_consumed_W`` over all the other
-        components [W]; the returned Contribution replaces the one of :meth:`evaluate` (it must not
-        report power itself).
+        ``consumed_W`` and ``generated_W`` are the sums of ``power_consumed_W`` and
+        ``power_generated_W`` over all the other components [W]; the returned Contribution replaces
+        the one of :meth:`evaluate` (it must not report power itself).
         """
         raise NotImplementedError(f"component {self.name!r} sets stores_energy but does not implement store_energy")
 
@@ -271,7 +273,7 @@ def _composite_inertia_terms(contributions: Sequence[Contribution], hub_mass_kg:
 
 
 def _power_bus(components, contributions, slices, ctx, x, u, p):
-    """Sum the power the contributions report and evaluate the energy store on the net.
+    """Sum the power the contributions report and evaluate the energy store on the totals.
 
     Returns ``(contributions, (consumed, generated))`` with the store's contribution replaced, or
     ``(contributions, None)`` when no component reports power. At most one component may store
@@ -293,7 +295,7 @@ def _power_bus(components, contributions, slices, ctx, x, u, p):
     contributions = list(contributions)
     for i in stores:
         c, (s_x, s_u, s_p) = components[i], slices[i]
-        con = c.store_energy(ctx, x[s_x], u[s_u], p[s_p], net_power_W=generated - consumed)
+        con = c.store_energy(ctx, x[s_x], u[s_u], p[s_p], consumed_W=consumed, generated_W=generated)
         if con.power_consumed_W is not None or con.power_generated_W is not None:
             raise ValueError(f"energy store {c.name!r} reports bus power itself; allowed: states and outputs only")
         contributions[i] = con
@@ -372,7 +374,7 @@ def build_plant(
 
     Components that report ``power_consumed_W`` / ``power_generated_W`` feed one power bus: the
     plant logs the totals (``power_consumed [W]``, ``power_generated [W]``) and an energy store
-    (``PlantComponent.stores_energy``, at most one) is evaluated on their difference.
+    (``PlantComponent.stores_energy``, at most one) is evaluated on them.
     """
     names = [c.name for c in components]
     dupes = {n for n in names if names.count(n) > 1}
@@ -424,7 +426,7 @@ def build_plant(
     if J_total is not J_base:
         ctx, contributions = evaluate_all(J_total, r_cm)
     # Power bus (like the composite centre of mass, a pass over all contributions): the reported
-    # consumed and generated powers are summed, and an energy store sees their difference, so the
+    # consumed and generated powers are summed, and an energy store is evaluated on them, so the
     # battery is integrated by the same RK4 as the attitude; the totals are logged (BUS_OUTPUTS).
     contributions, bus = _power_bus(components, contributions, slices, ctx, x, u, p)
 

@@ -60,6 +60,40 @@ def non_finite_metrics(row: dict[str, Any]) -> list[str]:
     ]
 
 
+def _power_summary(frame: pd.DataFrame) -> dict[str, float]:
+    """Power figures (seed section 11) from the plant's bus totals and the battery's log.
+
+    ``mean/peak_actuator_power_W``: the actuators' ``power`` outputs; ``mean/peak_consumed_power_W``
+    and ``mean_generated_power_W``: the bus (actuators, sensors, on-board computer; panels);
+    ``mean_power_balance_W``: generated - consumed; with a battery ``min_soc``, ``final_soc`` and
+    the energies it could not store (``curtailed_energy_Wh``) or deliver (``unserved_energy_Wh``).
+    """
+    row: dict[str, float] = {}
+    act_cols = [c for c in frame.columns if c.endswith(".power [W]")]
+    if act_cols:
+        actuators = frame[act_cols].sum(axis=1).to_numpy()
+        row["mean_actuator_power_W"] = float(actuators.mean())
+        row["peak_actuator_power_W"] = float(actuators.max())
+    if "power_consumed [W]" in frame:
+        consumed = frame["power_consumed [W]"].to_numpy()
+        generated = frame["power_generated [W]"].to_numpy()
+        row["mean_consumed_power_W"] = float(consumed.mean())
+        row["peak_consumed_power_W"] = float(consumed.max())
+        if any(c.endswith((".generated_power [W]", ".soc [-]")) for c in frame.columns):  # a [power] table
+            row["mean_generated_power_W"] = float(generated.mean())
+            row["mean_power_balance_W"] = float((generated - consumed).mean())
+    for soc_col in [c for c in frame.columns if c.endswith(".soc [-]")][:1]:
+        prefix = soc_col[: -len("soc [-]")]
+        soc = frame[soc_col].to_numpy()
+        row["min_soc"] = float(soc.min())
+        row["final_soc"] = float(soc[-1])
+        for name in ("curtailed", "unserved"):
+            col = f"{prefix}energy_{name} [J]"
+            if col in frame:
+                row[f"{name}_energy_Wh"] = float(frame[col].iloc[-1]) / 3600.0
+    return row
+
+
 def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFrame:
     """One row of headline figures: duration, speed, pointing and rate statistics, invariants.
 
@@ -88,16 +122,7 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
         h = frame[[f"h_total_I_{a} [N m s]" for a in "xyz"]].to_numpy()
         h0 = np.linalg.norm(h[0])
         row["momentum_drift_rel"] = float(np.max(np.linalg.norm(h - h[0], axis=1)) / h0) if h0 > 0 else 0.0
-        power_cols = [c for c in frame.columns if c.endswith(".power [W]")]
-        consumed = frame[power_cols].sum(axis=1).to_numpy() if power_cols else np.zeros(len(frame))
-        if power_cols:
-            row["mean_actuator_power_W"] = float(consumed.mean())
-            row["peak_actuator_power_W"] = float(consumed.max())
-        gen_cols = [c for c in frame.columns if c.endswith(".generated_power [W]")]
-        if gen_cols:  # seed section 11: power availability and balance
-            generated = frame[gen_cols].sum(axis=1).to_numpy()
-            row["mean_generated_power_W"] = float(generated.mean())
-            row["mean_power_balance_W"] = float((generated - consumed).mean())
+        row.update(_power_summary(frame))
         if "env.illumination [-]" in frame:
             row["sunlit_fraction"] = float(frame["env.illumination [-]"].mean())
     if EST_ERROR_ANGLE in frame.columns and raw.t_s.size:

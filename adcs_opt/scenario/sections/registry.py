@@ -23,7 +23,7 @@ from adcs_opt.scenario.sections.estimation import parse_estimation
 from adcs_opt.scenario.sections.montecarlo import parse_montecarlo
 from adcs_opt.scenario.sections.obc import parse_obc
 from adcs_opt.scenario.sections.pointing import parse_control, parse_guidance
-from adcs_opt.scenario.sections.power import build_power_components, parse_power
+from adcs_opt.scenario.sections.power import build_power_components, parse_power, power_loads
 from adcs_opt.scenario.sections.sensors import parse_sensors
 
 #: TOML table -> parser(reader) -> frozen config.
@@ -70,7 +70,8 @@ def _actuator_components(scenario) -> list:
 
 
 def _power_components(scenario) -> list:
-    return build_power_components(scenario.sections["power"]) if "power" in scenario.sections else []
+    s = scenario.sections
+    return build_power_components(s["power"], loads_W=power_loads(s)) if "power" in s else []
 
 
 #: builder(scenario) -> list of PlantComponent, in plant order (disturbances, passive devices, actuators, power).
