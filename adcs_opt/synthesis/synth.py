@@ -1,0 +1,317 @@
+"""``adcs-opt synth``: a gain from a scenario, verified twice, written to a gains file.
+
+:func:`synthesize` linearises the scenario (:mod:`adcs_opt.synthesis.linearize`), designs the gain
+(:mod:`~adcs_opt.synthesis.gains`, :mod:`~adcs_opt.synthesis.lmi`, or the averaged magnetic LQR of
+:mod:`adcs_opt.synthesis.magnetic`), checks it on the linear model (closed-loop eigenvalues at the
+nominal inertia and at every inertia vertex, or the LMI certificate), then flies it in a nonlinear
+closed-loop simulation of the scenario (:func:`adcs_opt.sim.engine.run`: the quaternion feedback
+law of the flight software with the designed ``Kp, Kd``). :func:`write_gains` writes the file that
+``[control] gains_file`` reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from adcs_opt.synthesis.gains import (
+    GainDesign,
+    Limits,
+    SynthesisError,
+    actuator_torque_limit,
+    inertia_vertices,
+    lqr_design,
+    quaternion_pd_design,
+    spectral_abscissa,
+    torque_model,
+)
+from adcs_opt.synthesis.linearize import ErrorStateModel, linearization
+
+METHODS = ("lqr", "lmi", "magnetic", "quaternion-pd")
+
+
+@dataclass
+class SynthesisResult:
+    design: GainDesign
+    operating_point: dict
+    limits: dict
+    linear_check: dict = field(default_factory=dict)
+    simulation_check: dict = field(default_factory=dict)
+    scenario: str = ""
+
+
+def _default_operating_point(scenario) -> str:
+    g = scenario.sections.get("guidance")
+    return "inertial" if g is not None and g.mode == "inertial" else "nadir"
+
+
+def synthesize(
+    scenario,
+    method: str,
+    *,
+    operating_point: str | None = None,
+    inertia_uncertainty: float = 0.0,
+    decay_rate: float | None = None,
+    max_error_deg: float = 10.0,
+    max_rate_deg_s: float = 2.0,
+    torque_limit_N_m: float | None = None,
+    discrete: bool = True,
+    simulate: bool = True,
+    simulation_s: float = 300.0,
+) -> SynthesisResult:
+    """Design, verify and return a gain (module docstring).
+
+    Parameters
+    ----------
+    method : "lqr" (Bryson weights; discrete at the OBC period unless ``discrete=False``), "lmi"
+        (decay rate, saturation, every inertia vertex), "quaternion-pd" (Wie's condition),
+        "magnetic" (the orbit-averaged magnetic LQR).
+    inertia_uncertainty : ``F``, the +-fraction on each principal moment whose 8 vertices are checked
+        (and, for "lmi", designed for).
+    decay_rate : guaranteed decay rate [1/s] of the LMI design (default 0.05).
+    max_error_deg, max_rate_deg_s, torque_limit_N_m : the Bryson limits (torque default: the
+        actuators', :func:`~adcs_opt.synthesis.gains.actuator_torque_limit`).
+    simulate, simulation_s : fly the gain in the scenario for ``min(duration, simulation_s)`` [s].
+    """
+    if method not in METHODS:
+        raise SynthesisError(f"method = {method!r}; allowed: {', '.join(METHODS)}")
+    if method == "magnetic":
+        return _synthesize_magnetic(scenario, max_error_deg=max_error_deg, max_rate_deg_s=max_rate_deg_s)
+    from adcs_opt.sim.setup import build_simulation
+
+    kind = operating_point or _default_operating_point(scenario)
+    sim = build_simulation(scenario, compile=False)
+    model = ErrorStateModel(sim.plant)
+    lin = linearization(scenario, kind, sim=sim, model=model)
+    nominal = torque_model(lin)
+    tau = actuator_torque_limit(scenario) if torque_limit_N_m is None else float(torque_limit_N_m)
+    limits = Limits(math.radians(max_error_deg), math.radians(max_rate_deg_s), tau)
+    J0 = nominal.J_plant
+    vertices = [
+        torque_model(linearization(scenario, kind, sim=sim, model=model, J_B=Jv), J_law=J0)
+        for Jv in inertia_vertices(J0, inertia_uncertainty)
+    ]
+    linear_check: dict = {}
+    if method == "lqr":
+        design = lqr_design(nominal, limits, dt=scenario.simulation.obc_period_s if discrete else None)
+    elif method == "quaternion-pd":
+        design = quaternion_pd_design(nominal, limits)
+    else:
+        from adcs_opt.synthesis.lmi import lmi_design
+
+        alpha = 0.05 if decay_rate is None else float(decay_rate)
+        design, cert = lmi_design(vertices if inertia_uncertainty > 0 else [nominal], limits, decay_rate=alpha)
+        linear_check["lmi_max_decay_residual"] = cert.max_decay_residual
+        linear_check["lmi_max_input_in_ellipsoid"] = cert.max_input_in_ellipsoid
+        linear_check["lmi_min_P_eigenvalue"] = cert.min_P_eigenvalue
+        linear_check["lmi_certificate_holds"] = bool(
+            cert.max_decay_residual <= 1e-7 and cert.max_input_in_ellipsoid <= 1.0 + 1e-6 and cert.min_P_eigenvalue > 0
+        )
+    linear_check["nominal_spectral_abscissa_1_s"] = spectral_abscissa(nominal.closed_loop(design.K))
+    linear_check["worst_vertex_spectral_abscissa_1_s"] = max(
+        spectral_abscissa(m.closed_loop(design.K)) for m in vertices
+    )
+    linear_check["vertices"] = len(vertices)
+    if design.method == "dlqr":
+        linear_check["discrete_spectral_radius"] = float(np.max(np.abs(design.closed_loop_eigenvalues)))
+    linear_check["stable"] = bool(linear_check["worst_vertex_spectral_abscissa_1_s"] < 0)
+    result = SynthesisResult(
+        design=design,
+        operating_point={
+            "kind": kind,
+            "t_s": lin.operating_point.t_s,
+            "q_RI": lin.operating_point.q_RI,
+            "omega_RI_R_rad_s": lin.operating_point.omega_RI_R,
+        },
+        limits={
+            "max_error_deg": max_error_deg,
+            "max_rate_deg_s": max_rate_deg_s,
+            "torque_limit_N_m": tau,
+            "inertia_uncertainty": inertia_uncertainty,
+        },
+        linear_check=linear_check,
+        scenario=scenario.name,
+    )
+    if simulate:
+        result.simulation_check = fly_quaternion_feedback(scenario, design, kind=kind, duration_s=simulation_s)
+    return result
+
+
+def fly_quaternion_feedback(scenario, design: GainDesign, *, kind: str, duration_s: float) -> dict:
+    """Nonlinear closed-loop run of the scenario with the quaternion feedback law flying ``design``'s
+    ``Kp, Kd`` (its estimator, allocation and actuators as configured). Returns the figures, or
+    ``{"flown": False, "reason": ...}`` when the scenario cannot fly a torque law."""
+    from adcs_opt.fsw.control import QuaternionFeedback
+    from adcs_opt.scenario.sections.pointing import ControlConfig, GuidanceConfig
+    from adcs_opt.sim.engine import run
+    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.setup import build_simulation
+
+    s = scenario.sections
+    act = s.get("actuators")
+    if "estimation" not in s or getattr(s["estimation"], "filter", "none") == "none":
+        return {"flown": False, "reason": "the scenario has no attitude filter ([estimation] filter)"}
+    if act is None or (act.cmg is None and (act.wheels is None or act.wheels.geometry.n_wheels < 3)):
+        return {"flown": False, "reason": "a torque law needs a 3-axis wheel cluster or a CMG cluster"}
+    sections = dict(s)
+    sections["control"] = dataclasses.replace(s.get("control", ControlConfig()), law="quaternion_feedback")
+    if s.get("guidance") is None or s["guidance"].mode == "none":
+        target = np.array([0.0, 0.0, 0.0, 1.0]) if kind == "inertial" else None
+        sections["guidance"] = GuidanceConfig(mode=kind, target_q=target)
+    duration = min(scenario.simulation.duration_s, float(duration_s))
+    sim_cfg = dataclasses.replace(scenario.simulation, duration_s=duration)
+    flown = dataclasses.replace(scenario, sections=sections, simulation=sim_cfg)
+    built = flown.built
+    blocks = tuple(
+        QuaternionFeedback(b.J_B, natural_frequency_rad_s=b.wn, damping_ratio=b.zeta, Kp=design.Kp, Kd=design.Kd)
+        if isinstance(b, QuaternionFeedback)
+        else b
+        for b in built.fsw_blocks
+    )
+    # the resolved parts of this copy, with the designed gains in its control block (the same
+    # QuaternionFeedback that [control] gains_file builds)
+    flown.__dict__["built"] = dataclasses.replace(built, fsw_blocks=blocks)
+    sim = build_simulation(flown)
+    raw = run(sim)
+    res = make_result(sim, raw)
+    f = res.frame
+    err = np.degrees(f["ctrl.pointing_error [rad]"].to_numpy())
+    tau = f[[c for c in f.columns if c.startswith("ctrl.tau_B_")]].to_numpy()
+    tail = err[int(0.8 * err.size) :]
+    return {
+        "flown": True,
+        "duration_s": duration,
+        "initial_pointing_error_deg": float(err[0]),
+        "final_pointing_error_deg": float(err[-1]),
+        "mean_pointing_error_last_20pct_deg": float(np.mean(tail)),
+        "max_torque_command_N_m": float(np.max(np.abs(tau))),
+        "error": res.error or "",
+    }
+
+
+def _synthesize_magnetic(scenario, *, max_error_deg: float, max_rate_deg_s: float) -> SynthesisResult:
+    """The averaged magnetic LQR of :mod:`adcs_opt.synthesis.magnetic` (its public design function)."""
+    try:
+        from adcs_opt.synthesis.magnetic import averaged_magnetic_lqr
+    except ImportError as exc:  # the module is the nominal-law design of another part of the package
+        raise SynthesisError(f"synth magnetic needs adcs_opt.synthesis.magnetic ({exc})") from None
+    from adcs_opt.sim.setup import build_simulation
+
+    act = scenario.sections.get("actuators")
+    if act is None or act.magnetorquers is None:
+        raise SynthesisError("synth magnetic needs [actuators.magnetorquers]", constraint="actuators")
+    sim = build_simulation(scenario, compile=False)
+    wheels = act.wheels
+    tau_w = float(wheels.motor.K_i * wheels.motor.i_max) if wheels is not None else 1.0
+    d = averaged_magnetic_lqr(
+        sim,
+        max_attitude_error_rad=math.radians(max_error_deg),
+        max_rate_error_rad_s=math.radians(max_rate_deg_s),
+        max_momentum_error_Nms=1e-3,
+        max_dipole_Am2=float(np.max(act.magnetorquers.m_max)),
+        max_wheel_torque_Nm=tau_w,
+        wheels="wheels" if wheels is not None else None,
+    )
+    rho = float(np.max(np.abs(d.closed_loop_eigenvalues)))
+    design = GainDesign(
+        method="magnetic",
+        K=np.zeros((0, d.P.shape[0])),  # field-dependent: u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x on board
+        state_names=tuple(d.state_names),
+        input_names=tuple(d.input_names),
+        weights={"Q": d.Q_diag, "R": d.R_diag, "rule": "Bryson", "period_s": d.period_s},
+        closed_loop_eigenvalues=d.closed_loop_eigenvalues,
+        extra={"P": d.P, "A_d": d.A_d, "Gamma": d.Gamma, "h_wheel0_Nms": d.h_wheel0},
+    )
+    return SynthesisResult(
+        design=design,
+        operating_point={"kind": "nadir", "averaged_over": "one orbit"},
+        limits={"max_error_deg": max_error_deg, "max_rate_deg_s": max_rate_deg_s},
+        linear_check={"averaged_discrete_spectral_radius": rho, "stable": bool(rho < 1.0)},
+        simulation_check={"flown": False, "reason": "the magnetic law computes its gain at build time"},
+        scenario=scenario.name,
+    )
+
+
+# ---------------------------------------------------------------------------- gains file
+def _toml_value(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return repr(v) if math.isfinite(v) else ('"nan"' if v != v else ('"inf"' if v > 0 else '"-inf"'))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    a = np.asarray(v)
+    if np.iscomplexobj(a):
+        return "[" + ", ".join(f"[{_toml_value(x.real)}, {_toml_value(x.imag)}]" for x in a.ravel()) + "]"
+    if a.ndim == 0:
+        return _toml_value(a.item())
+    return "[" + ", ".join(_toml_value(x) for x in (a.tolist() if a.ndim == 1 else list(a))) + "]"
+
+
+def _table(name: str, d: dict) -> list[str]:
+    lines = [f"[{name}]"]
+    for k, v in d.items():
+        if isinstance(v, dict) or v is None:
+            continue
+        lines.append(f"{k} = {_toml_value(v)}")
+    return lines
+
+
+def write_gains(result: SynthesisResult, path) -> Path:
+    """Write the gains file (TOML): ``[gains]`` (``Kp_N_m``, ``Kd_N_m_s`` for the quaternion feedback
+    law, the full ``K`` with its state and input names), ``[weights]``, ``[operating_point]``,
+    ``[limits]``, ``[verification.linear]``, ``[verification.simulation]``."""
+    d = result.design
+    gains = {
+        "method": d.method,
+        "scenario": result.scenario,
+        "written_utc": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
+        "law": "quaternion_feedback" if d.method != "magnetic" else "magnetic_lqr",
+        "state_names": list(d.state_names),
+        "input_names": list(d.input_names),
+    }
+    if d.method != "magnetic":
+        gains.update({"Kp_N_m": d.Kp, "Kd_N_m_s": d.Kd, "K": d.K})
+    gains["closed_loop_eigenvalues_re_im"] = d.closed_loop_eigenvalues
+    extra = {k: v for k, v in d.extra.items() if not isinstance(v, str)}
+    lines = ['# Written by adcs-opt synth; read by [control] gains_file = "<this file>".']
+    lines += _table("gains", gains) + [""]
+    lines += _table("weights", d.weights) + [""]
+    lines += _table("operating_point", result.operating_point) + [""]
+    lines += _table("limits", result.limits) + [""]
+    notes = {k: v for k, v in d.extra.items() if isinstance(v, str)}
+    lines += _table("design", {**notes, **extra}) + [""]
+    lines += _table("verification.linear", result.linear_check) + [""]
+    lines += _table("verification.simulation", result.simulation_check)
+    p = Path(path)
+    tmp = p.with_suffix(p.suffix + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(p)
+    return p
+
+
+def summary_lines(result: SynthesisResult) -> list[str]:
+    """What the command prints: the gain, then both verifications."""
+    d = result.design
+    out = [f"synth {d.method} on {result.scenario} ({result.operating_point.get('kind')})"]
+    if d.method != "magnetic":
+        out.append("Kp [N m] =\n" + np.array2string(d.Kp, precision=5))
+        out.append("Kd [N m s/rad] =\n" + np.array2string(d.Kd, precision=5))
+    out.append("verification 1 (linear): " + ", ".join(f"{k}={_fmt(v)}" for k, v in result.linear_check.items()))
+    out.append(
+        "verification 2 (nonlinear simulation): "
+        + ", ".join(f"{k}={_fmt(v)}" for k, v in result.simulation_check.items())
+    )
+    return out
+
+
+def _fmt(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
