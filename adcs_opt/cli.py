@@ -60,6 +60,9 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     _montecarlo_parser(sub)
+    from adcs_opt.synthesis.command import add_synth_parser
+
+    add_synth_parser(sub)
 
     sc = sub.add_parser("scenario", help="list or print the shipped scenarios", description="Shipped scenarios.")
     sc_sub = sc.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
@@ -151,6 +154,10 @@ def main(argv: list[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "montecarlo":
             return _montecarlo(args)
+        if args.command == "synth":
+            from adcs_opt.synthesis.command import main_from_args
+
+            return main_from_args(args)
         if args.scenario_command == "list":
             for name in list_scenarios():
                 print(name)

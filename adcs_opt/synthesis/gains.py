@@ -6,7 +6,7 @@ Every design here computes the gain of the quaternion feedback law flown by the 
     tau_B = -Kp e - Kd omega_e + omega x (J omega)        (e = q_e,1:3; seed eq. 78-81)
 
 so the design model is the *torque* model of the linearisation (:func:`torque_model`): the six
-attitude states of :func:`adcs_opt.synthesis.linearize.linearization`, the body torque as input
+attitude states of :func:`adcs_opt.synthesis.linear_model.linearization`, the body torque as input
 (``B = [0; J^-1]``, ``J`` the plant's inertia at the operating point), and the law's gyroscopic
 compensation linearised into ``A`` by a CasADi Jacobian (so the model is the plant the gains fly
 in, not the bare rigid body). ``K = [Kp, Kd]`` (3 x 6). The momentum-device states are left out:
@@ -27,7 +27,7 @@ import scipy.linalg
 from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.attitude import quat_to_dcm
 from adcs_opt.models.plant import inertia_from_vector
-from adcs_opt.synthesis.linearize import Linearization
+from adcs_opt.synthesis.linear_model import Linearization
 
 STATE_NAMES = ("q_e_x", "q_e_y", "q_e_z", "omega_e_x", "omega_e_y", "omega_e_z")
 INPUT_NAMES = ("tau_B_x", "tau_B_y", "tau_B_z")

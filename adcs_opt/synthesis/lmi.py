@@ -21,6 +21,7 @@ cannot be met, with Clarabel's status.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -66,7 +67,9 @@ def _solve(models, limits, alpha, groups):
     else:
         cons += [X >> t * np.eye(n), t <= 1e3]
     prob = cp.Problem(cp.Maximize(t), cons)
-    prob.solve(solver=cp.CLARABEL)
+    with warnings.catch_warnings():  # an inaccurate solution is reported through its status
+        warnings.simplefilter("ignore", UserWarning)
+        prob.solve(solver=cp.CLARABEL)
     return prob, X, W, t
 
 

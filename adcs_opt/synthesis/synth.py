@@ -1,6 +1,6 @@
 """``adcs-opt synth``: a gain from a scenario, verified twice, written to a gains file.
 
-:func:`synthesize` linearises the scenario (:mod:`adcs_opt.synthesis.linearize`), designs the gain
+:func:`synthesize` linearises the scenario (:mod:`adcs_opt.synthesis.linear_model`), designs the gain
 (:mod:`~adcs_opt.synthesis.gains`, :mod:`~adcs_opt.synthesis.lmi`, or the averaged magnetic LQR of
 :mod:`adcs_opt.synthesis.magnetic`), checks it on the linear model (closed-loop eigenvalues at the
 nominal inertia and at every inertia vertex, or the LMI certificate), then flies it in a nonlinear
@@ -30,7 +30,7 @@ from adcs_opt.synthesis.gains import (
     spectral_abscissa,
     torque_model,
 )
-from adcs_opt.synthesis.linearize import ErrorStateModel, linearization
+from adcs_opt.synthesis.linear_model import ErrorStateModel, linearization
 
 METHODS = ("lqr", "lmi", "magnetic", "quaternion-pd")
 

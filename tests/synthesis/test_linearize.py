@@ -4,7 +4,7 @@ Reference: the linearised rigid-body + momentum-wheel equations about a pointing
 gravity-gradient torque (Wie, *Space Vehicle Dynamics and Control*, 2nd ed., sections 7.2-7.3;
 Sidi, *Spacecraft Dynamics and Control*, section 4.8 -- the seed's eq. 54 gives the gyroscopic
 block of this Jacobian, with ``H_0`` the orbital-rate term), written here in the error state of
-:mod:`adcs_opt.synthesis.linearize`::
+:mod:`adcs_opt.synthesis.linear_model`::
 
     e_dot       = omega_e / 2
     omega_e_dot = J^-1 [ M (omega_e + 2 [w_R x] e) + 2 G_gg [c x] e - [w_R x] G dh_w
@@ -23,7 +23,7 @@ import pytest
 
 from adcs_opt.conventions import MU_EARTH_M3_S2 as MU_EARTH
 from adcs_opt.models.attitude import quat_to_dcm
-from adcs_opt.synthesis.linearize import LinearizationError, linearization, linearize
+from adcs_opt.synthesis.linear_model import LinearizationError, linearization, linearize
 
 
 def skew(v):
