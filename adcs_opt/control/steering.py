@@ -15,6 +15,8 @@ then in [rad/s].
   ``e_i = eps0 sin(omega t + phi_i)`` (Wie, "Singularity escape/avoidance steering logic for
   control moment gyro systems", AIAA GNC 2003 / JGCD 28(5) 2005); for a 2-D torque space the
   single off-diagonal is ``e1``; for 1-D it reduces to the SR inverse.
+* QP steering (:func:`qp_steering`): least squares with the SR weight under the gimbal-rate box,
+  by a fixed number of projected-gradient steps.
 * Singularity measure ``m = sqrt(det(J J^T))``: defined with the CMG models
   (:mod:`adcs_opt.models.actuators.cmg_singularity`, beside the singular direction and the
   elliptic/hyperbolic classification) and re-exported here.
@@ -98,11 +100,47 @@ def singularity_passing_steering(
     return bk.matmul(bk.transpose(J), bk.solve(_gram(J) + lam * E, h_dot_cmd))
 
 
-#: Steering laws by scenario name; each is ``f(J, h_dot_cmd, t, **params)``.
+def qp_steering(
+    J,
+    h_dot_cmd,
+    *,
+    rate_max: float,
+    lambda0: float = 0.01,
+    mu: float = 10.0,
+    iterations: int = 40,
+    **_unused,
+):
+    """Box-constrained least-squares (QP) steering, fixed iterations, branch-free (runs in the
+    compiled loop and emits as C).
+
+    ``min |J x - h_dot|^2 + lambda |x|^2  s.t.  |x_i| <= rate_max`` with the SR weight
+    ``lambda = lambda0 exp(-mu det(J J^T))``, solved by ``iterations`` steps of the accelerated
+    projected gradient (FISTA, Beck & Teboulle 2009) from the clipped SR solution, step
+    ``1 / L`` with ``L = 2 (|J|_F^2 + lambda)`` (an upper bound of the Hessian's norm, so no
+    eigenvalue is computed). Unlike clipping the pseudo-inverse, the rates keep the torque
+    direction as far as the limits allow. ``adcs_opt.synthesis.steering_qp`` solves the same
+    problem with cvxpy + Clarabel (the reference of the tests).
+    """
+    lam = sr_weight(J, lambda0=lambda0, mu=mu)
+    Jt = bk.transpose(J)
+    L = 2.0 * (bk.sumsqr(J) + lam)
+    x = bk.clip(singularity_robust_steering(J, h_dot_cmd, lambda0=lambda0, mu=mu), -rate_max, rate_max)
+    y, x_prev, tk = x, x, 1.0
+    for _ in range(int(iterations)):
+        grad = 2.0 * (bk.matmul(Jt, bk.matmul(J, y) - h_dot_cmd) + lam * y)
+        x = bk.clip(y - grad / L, -rate_max, rate_max)
+        t_next = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * tk * tk))
+        y = x + ((tk - 1.0) / t_next) * (x - x_prev)
+        x_prev, tk = x, t_next
+    return x
+
+
+#: Steering laws by scenario name; each is ``f(J, h_dot_cmd, t, **params)`` ("qp" also takes ``rate_max``).
 STEERING_LAWS = {
     "pseudo_inverse": lambda J, h, t, **kw: pseudo_inverse_steering(J, h, **kw),
     "singularity_robust": lambda J, h, t, **kw: singularity_robust_steering(J, h, **kw),
     "singularity_passing": lambda J, h, t, **kw: singularity_passing_steering(J, h, t, **kw),
+    "qp": lambda J, h, t, **kw: qp_steering(J, h, **kw),
 }
 
 
