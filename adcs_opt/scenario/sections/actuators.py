@@ -51,7 +51,7 @@ from adcs_opt.sizing.catalogue import wheel_motor
 
 RPM = math.pi / 30.0
 WHEEL_TYPES = ("single_y", "orthogonal_1", "orthogonal_2", "orthogonal_3", "pyramid", "custom")
-STEERING = ("pseudo_inverse", "singularity_robust", "singularity_passing")
+STEERING = ("pseudo_inverse", "singularity_robust", "singularity_passing", "qp")
 
 
 @dataclass(frozen=True)
