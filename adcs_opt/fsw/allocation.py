@@ -69,7 +69,8 @@ class CMGSteering(FswBlock):
         tau = ctx.get("ctrl.tau_B", reader=self.name)
         Jr = bk.matmul(g.torque_axes_B.T, g.jacobian_function(delta)) / g.h_nominal
         h_dot = bk.matmul(g.torque_axes_B.T, -tau) / g.h_nominal
-        rate = STEERING_LAWS[self.law](Jr, h_dot, ctx.t, **self.params)
+        extra = {"rate_max": float(g.rate_max)} if self.law == "qp" else {}  # the QP's box
+        rate = STEERING_LAWS[self.law](Jr, h_dot, ctx.t, **self.params, **extra)
         rate = bk.clip(rate, -g.rate_max, g.rate_max)
         return BlockStep(
             publish={f"cmd.{self.commands[0]}": rate},
