@@ -88,6 +88,9 @@ class Simulation:
     chunk_s: float = 3000.0
     environment_step_s: float = 1.0  #: spacing of the environment evaluations [s] (:func:`environment_source`)
     metadata: dict[str, Any] = field(default_factory=dict)
+    #: ``(t, x_fsw, y) -> (x_fsw_next, u, logs)`` run in place of the flight-software Function (software in the
+    #: loop: :func:`adcs_opt.codegen.sil.sil_flight_software`); the run then takes the reference path
+    flight_software_library: Callable | None = None
 
     def loop(self) -> ClosedLoop:
         return ClosedLoop(
@@ -126,6 +129,7 @@ def run(
 ) -> RawResult:
     """Integrate the closed loop over the scenario duration (or ``duration_s``)."""
     engine = sim.engine if engine is None else engine
+    engine = "reference" if sim.flight_software_library is not None else engine
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}; allowed: {ENGINES}")
     duration = sim.duration_s if duration_s is None else float(duration_s)
@@ -148,7 +152,7 @@ def run(
         chunk_fn = _compiled_loop(loop, sim.compile)
         stepper = None
     else:
-        stepper = _ReferenceStepper(loop, sim.compile)
+        stepper = _ReferenceStepper(loop, sim.compile, sim.flight_software_library)
     build_time = time.perf_counter() - t_build
 
     wall0 = time.perf_counter()
@@ -268,12 +272,14 @@ def _mask_absent_estimates(rows: np.ndarray, columns: list[str]) -> None:
 class _ReferenceStepper:
     """The per-tick path: sensors, flight software, plant and truth Functions called one by one."""
 
-    def __init__(self, loop: ClosedLoop, compile: bool):
+    def __init__(self, loop: ClosedLoop, compile: bool, flight_software_library: Callable | None = None):
         self.loop = loop
         self.plant_tick = native_or_vm(loop.plant_tick, compile)
         self.outputs = native_or_vm(loop.plant.outputs, compile)
         self.sensors = native_or_vm(loop.sensors, compile) if loop.sensors is not None else None
-        self.fsw = native_or_vm(loop.fsw_function, compile) if loop.fsw_function is not None else None
+        self.fsw = flight_software_library
+        if self.fsw is None and loop.fsw_function is not None:
+            self.fsw = native_or_vm(loop.fsw_function, compile)
         self.truth = native_or_vm(loop.truth, compile) if loop.truth is not None else None
         sch = loop.schedule
         self.y_owner, self.x_owner, self.ratio = sch.y_owner, sch.x_owner, sch.ratio
