@@ -1,0 +1,143 @@
+"""CasADi's C code generator, and the rewrites that make its output a lean, warning-free C99 unit.
+
+:func:`casadi_source` emits Functions exactly as the simulator compiles them (same generator).
+:func:`lean_source` then rewrites the text, without changing an operation:
+
+* the CasADi run-time interface (``<f>_checkout``, ``_sparsity_in``, ``_name_in``, ``_work`` ..., the
+  ``casadi_version`` queries) and the sparsity tables only it used are removed: the library's
+  interface is the generated header (sizes as macros), not CasADi's;
+* the raw entry ``<f>`` becomes ``static <f>_casadi``, called by the thin wrappers of
+  :mod:`adcs_opt.codegen.emit`; the helpers (``casadi_sq``, ``casadi_fmax`` ...) become ``static``;
+* parameters a generated function does not read are cast to ``void`` (``-Wall -Wextra -Werror``);
+* the null-pointer tests on every input read and output write (``arg[1] ? arg[1][4] : 0``,
+  ``if (res[0] != 0) res[0][3] = a``) are dropped where the wrappers pass every pointer (a size
+  lever: they are one compare and branch per access);
+* with ``float32``: every floating literal gets the ``f`` suffix (a double literal would promote the
+  arithmetic around it to double), literals below the float range become ``FLT_MIN`` (they would
+  flush to zero), and each libm call is mapped to its float version (``sqrt`` -> ``sqrtf`` ...), so no
+  double routine is linked (checked with ``nm`` by :mod:`adcs_opt.codegen.build`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+
+import casadi as ca
+
+from adcs_opt.errors import AdcsOptError
+
+
+class CodegenError(AdcsOptError):
+    """The flight software cannot be emitted as C (a block without a C form, unexpected generated code)."""
+
+
+#: libm routines the generator may call, mapped to their float versions in the float32 build.
+MATH_FUNCTIONS = (
+    "sqrt", "cbrt", "hypot", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+    "asinh", "acosh", "atanh", "exp", "expm1", "log", "log1p", "log10", "log2", "pow", "fabs", "floor",
+    "ceil", "fmod", "remainder", "fmin", "fmax", "erf", "erfc", "copysign", "round", "trunc",
+)  # fmt: skip
+
+#: CasADi's run-time interface functions of a generated Function ``<f>_<suffix>``.
+_INTERFACE = (
+    "checkout", "release", "incref", "decref", "n_in", "n_out", "default_in", "name_in", "name_out",
+    "sparsity_in", "sparsity_out", "work", "work_bytes", "alloc_mem", "init_mem", "free_mem",
+)  # fmt: skip
+
+_SIGNATURE = "(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem)"
+_FLT_MIN = 1.1754943508222875e-38
+_FLT_MAX = 3.4028234663852886e38
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+
+
+def casadi_source(functions, *, name: str, real: str = "double", verbose: bool = True) -> str:
+    """The C text CasADi generates for ``functions`` in one file (``casadi_real`` = ``real``)."""
+    options = {"with_header": False, "casadi_real": real, "casadi_int": "int", "verbose": verbose}
+    gen = ca.CodeGenerator(f"{name}.c", options)
+    for f in functions:
+        gen.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        gen.generate(tmp + os.sep)
+        with open(os.path.join(tmp, f"{name}.c"), encoding="utf-8") as fh:
+            return fh.read()
+
+
+def _remove_function(src: str, pattern: str) -> str:
+    """Remove every top-level definition whose first line matches ``pattern`` (one-liners included)."""
+    head = re.compile(rf"^(?:CASADI_SYMBOL_EXPORT )?{pattern}")
+    lines, out, i = src.split("\n"), [], 0
+    while i < len(lines):
+        if head.match(lines[i]):
+            if not lines[i].rstrip().endswith("}"):
+                while lines[i] != "}":
+                    i += 1
+            i += 1
+            if i < len(lines) and not lines[i].strip():
+                i += 1
+            continue
+        out.append(lines[i])
+        i += 1
+    return "\n".join(out)
+
+
+def lean_source(src: str, entries, *, float32: bool = False) -> str:
+    """Rewrite :func:`casadi_source` output (module docstring); ``entries`` are the Functions' names."""
+    for f in entries:
+        src = _remove_function(src, rf"\S[^\n(]* {re.escape(f)}_(?:{'|'.join(_INTERFACE)})\(")
+        raw = f"int {f}{_SIGNATURE}{{"
+        if src.count(raw) != 1:
+            raise CodegenError(f"generated C of {f!r}: entry point not found in the expected form")
+        src = src.replace(f"CASADI_SYMBOL_EXPORT {raw}", raw).replace(raw, f"static int {f}_casadi{_SIGNATURE} {{")
+    src = _remove_function(src, r"(?:void|int) \w+_casadi_(?:version|int_size|real_size)\(")
+    src = src.replace("/* Configuration this file was compiled with */\n", "")
+    src = re.sub(r"#ifdef __cplusplus\n(?:extern \"C\" \{|\} /\* extern \"C\" \*/)\n#endif\n", "", src)
+    # Helpers static; unused parameters cast to void.
+    src = re.sub(r"^(casadi_real|casadi_int|void|int) (casadi_\w+\()", r"static \1 \2", src, flags=re.M)
+    src = re.sub(
+        rf"^(static int \w+{re.escape(_SIGNATURE)} ?\{{)$",
+        r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;",
+        src,
+        flags=re.M,
+    )
+    # Null-pointer tests on argument reads and result writes (every pointer is set by the wrappers).
+    src = re.sub(r"\barg\[(\d+)\]\s*\?\s*arg\[\1\]\[(\d+)\]\s*:\s*0\b", r"arg[\1][\2]", src)
+    src = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", r"\2", src)
+    # Tables nobody reads any more.
+    for table in re.findall(r"^static const casadi_(?:int|real) (casadi_\w+)\[", src, flags=re.M):
+        if len(re.findall(rf"\b{table}\b", src)) <= 2:  # its #define and its definition
+            src = re.sub(rf"^static const casadi_(?:int|real) {table}\[[^;]*;\n", "", src, flags=re.M)
+    if float32:
+        src = float32_source(src)
+    return src
+
+
+def _float_literal(match: re.Match) -> str:
+    text = match.group(1)
+    value = float(text)
+    if value != 0.0 and abs(value) < _FLT_MIN:
+        return "FLT_MIN"
+    if abs(value) > _FLT_MAX:
+        raise CodegenError(f"the constant {text} is outside the float range: use the double build")
+    return text + "f"
+
+
+def float32_source(src: str) -> str:
+    """Float literals and float libm calls (module docstring); comments are left as they are."""
+    parts = re.split(r"(/\*.*?\*/)", src, flags=re.S)
+    for i in range(0, len(parts), 2):
+        code = _LITERAL.sub(_float_literal, parts[i])
+        code = re.sub(rf"\b({'|'.join(MATH_FUNCTIONS)})\s*\(", r"\1f(", code)
+        parts[i] = code
+    src = "".join(parts)
+    if "FLT_MIN" in src and "#include <float.h>" not in src:
+        src = src.replace("#include <math.h>\n", "#include <math.h>\n#include <float.h>\n", 1)
+    return src
+
+
+def math_calls(src: str) -> set[str]:
+    """The libm routines a generated file calls (outside comments)."""
+    code = re.sub(r"/\*.*?\*/", "", src, flags=re.S)
+    names = set(MATH_FUNCTIONS) | {m + "f" for m in MATH_FUNCTIONS}
+    return {m for m in re.findall(r"\b(\w+)\s*\(", code) if m in names}
