@@ -58,6 +58,15 @@ def _parser() -> argparse.ArgumentParser:
         help="compiled: the whole closed loop native, one call per chunk (default); reference: the per-tick "
         "path (same trajectory, slower)",
     )
+    sim.add_argument(
+        "--flight-software",
+        choices=("python", "c"),
+        default="python",
+        help="python: the flight-software Function (default); c: the C library of 'adcs-opt codegen', built and "
+        "run in its place through ctypes on the reference path (software in the loop)",
+    )
+
+    _codegen_parser(sub)
 
     _montecarlo_parser(sub)
     from adcs_opt.synthesis.command import add_synth_parser
@@ -95,6 +104,41 @@ def _montecarlo_parser(sub) -> None:
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _codegen_parser(sub) -> None:
+    cg = sub.add_parser(
+        "codegen",
+        help="emit the scenario's flight software as a C99 library",
+        description="Emit the scenario's flight software as a C99 library (no heap, libm alone): adcs_fsw.h, "
+        "adcs_fsw.c, adcs_fsw_blocks.c, Makefile, CMakeLists.txt, main.c, recorded inputs and outputs, README.md.",
+    )
+    cg.add_argument("scenario", help="scenario TOML file, or a shipped scenario name such as 'orcasat'")
+    cg.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
+    cg.add_argument("--float32", action="store_true", help="single precision: float literals and float libm calls")
+    cg.add_argument(
+        "--record",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="simulated time recorded as inputs for main.c [s] (default 60; 0: none)",
+    )
+
+
+def _codegen(args) -> int:
+    from adcs_opt.codegen import export_scenario
+
+    if not (args.record >= 0 and args.record <= 86400):
+        raise ScenarioError("--record", args.record, "must be between 0 and 86400 seconds")
+    if args.out.exists() and not args.out.is_dir():
+        raise ScenarioError("--out", str(args.out), "must be a folder (it exists and is not one)")
+    scenario = load_scenario(args.scenario)
+    if args.record > 0:
+        check_run_span(scenario.simulation.epoch_utc, args.record, key="--record")
+    emitted = export_scenario(scenario, args.out, float32=args.float32, record_s=args.record)
+    precision = "float32" if args.float32 else "double"
+    print(f"wrote {len(emitted.files)} files to {args.out} ({precision}); build with: make -C {args.out}")
+    return 0
+
+
 def _montecarlo(args) -> int:
     from adcs_opt.sim.montecarlo import main_from_args
 
@@ -113,6 +157,14 @@ def _simulate(args) -> int:
         check_run_span(scenario.simulation.epoch_utc, args.duration, key="--duration")
     out = args.out if args.out is not None else Path("results") / scenario.name
     sim = build_simulation(scenario, compile=not args.no_compile, engine=args.engine)
+    if args.flight_software == "c":
+        import dataclasses
+
+        from adcs_opt.codegen.sil import sil_flight_software
+
+        if sim.flight_software is None:
+            raise ScenarioError("--flight-software", "c", "the scenario has no flight software: add [sensors.*] tables")
+        sim = dataclasses.replace(sim, flight_software_library=sil_flight_software(sim))
     raw = run(sim, progress=not args.quiet, duration_s=args.duration)
     result = make_result(sim, raw)
     paths = result.write(out)
@@ -154,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "montecarlo":
             return _montecarlo(args)
+        if args.command == "codegen":
+            return _codegen(args)
         if args.command == "synth":
             from adcs_opt.synthesis.command import main_from_args
 
