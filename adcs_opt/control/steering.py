@@ -140,7 +140,7 @@ STEERING_LAWS = {
     "pseudo_inverse": lambda J, h, t, **kw: pseudo_inverse_steering(J, h, **kw),
     "singularity_robust": lambda J, h, t, **kw: singularity_robust_steering(J, h, **kw),
     "singularity_passing": lambda J, h, t, **kw: singularity_passing_steering(J, h, t, **kw),
-    "qp": lambda J, h, t, **kw: qp_steering(J, h, **kw),
+    "qp": lambda J, h, t, rate_max=math.inf, **kw: qp_steering(J, h, rate_max=rate_max, **kw),
 }
 
 
