@@ -29,34 +29,39 @@ class CFlightSoftware:
     ----------
     library : path of the shared library (``adcs_fsw.c`` compiled with ``-shared -fPIC``).
     n_states, n_measurements, n_commands, n_logs : the layout of the emitted header.
+    float32 : the library was emitted with ``--float32`` (inputs rounded to float, outputs returned as float64).
     """
 
-    def __init__(self, library, *, n_states: int, n_measurements: int, n_commands: int, n_logs: int):
+    def __init__(
+        self, library, *, n_states: int, n_measurements: int, n_commands: int, n_logs: int, float32: bool = False
+    ):
         self.path = Path(library)
+        self.dtype = np.float32 if float32 else np.float64
         self._lib = ctypes.CDLL(str(self.path))
         self._step = self._lib.adcs_fsw_step
         self._step.restype = ctypes.c_int
-        self._step.argtypes = [ctypes.c_double] + [ctypes.c_void_p] * 5
+        self._step.argtypes = [ctypes.c_float if float32 else ctypes.c_double] + [ctypes.c_void_p] * 5
         self._lib.adcs_fsw_work_bytes.restype = ctypes.c_size_t
         self._work = np.zeros(int(self._lib.adcs_fsw_work_bytes()) // 8 + 1)
         self.n_states, self.n_measurements = n_states, n_measurements
         self.n_commands, self.n_logs = n_commands, n_logs
 
     def __call__(self, t, x_fsw, y):
-        x = np.array(x_fsw, dtype=np.float64).ravel()  # a copy: the step updates it in place
-        yv = np.ascontiguousarray(y, dtype=np.float64).ravel()
+        x = np.array(x_fsw, dtype=self.dtype).ravel()  # a copy: the step updates it in place
+        yv = np.ascontiguousarray(y, dtype=self.dtype).ravel()
         if x.size != self.n_states or yv.size != self.n_measurements:
             raise ValueError(f"adcs_fsw_step: x_fsw needs {self.n_states} and y {self.n_measurements} values")
-        u = np.empty(max(self.n_commands, 1))
-        logs = np.empty(max(self.n_logs, 1))
-        xb = x if x.size else np.zeros(1)
-        yb = yv if yv.size else np.zeros(1)
+        u = np.empty(max(self.n_commands, 1), dtype=self.dtype)
+        logs = np.empty(max(self.n_logs, 1), dtype=self.dtype)
+        xb = x if x.size else np.zeros(1, dtype=self.dtype)
+        yb = yv if yv.size else np.zeros(1, dtype=self.dtype)
         status = self._step(
             float(t), xb.ctypes.data, yb.ctypes.data, u.ctypes.data, logs.ctypes.data, self._work.ctypes.data
         )
         if status != 0:
             raise RuntimeError(f"adcs_fsw_step returned {status} at t = {t} s")
-        return x, u[: self.n_commands], logs[: self.n_logs]
+        f64 = np.float64
+        return x.astype(f64, copy=False), u[: self.n_commands].astype(f64), logs[: self.n_logs].astype(f64)
 
 
 def _compiler() -> str:
