@@ -1,0 +1,236 @@
+"""Generated-C parity of the flight software (CONVENTIONS, fourth kind of test), its build and its checks.
+
+* double: the C step equals CasADi's evaluation of ``FlightSoftware.function()`` on 1,301 recorded and
+  random inputs to 1e-12 of each output's scale (measured: 0, the same operations in the same order);
+* float32 (stated bound): on inputs whose time is exact in float (multiples of 0.5 s), every output
+  within 0.3 of its scale, quaternions within 1e-3, the sun reference within 2e-3 and the commands
+  within 1e-5 of their scale. The worst outputs are the MEKF's gyro-bias estimate (0.25 of its scale)
+  and the sun-sensor innovation (0.19): the on-board sun model forms the Julian date ``jd_epoch + t/86400``,
+  which float holds to 0.25 day (0.04 deg of sun direction). At a time not exact in float (k * 0.1 s)
+  the torquer duty cycle's tick-boundary test (1e-9 s tolerance) can flip, so those ticks are left out;
+* no allocator in any object, no double routine in the float32 objects (``nm``), the Cortex-M4F
+  float32 build when ``arm-none-eabi-gcc`` is installed;
+* ``main.c`` on the shipped recorded inputs, CMake, each block's entry point, and a block without a C
+  form named in the error.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+from codegen_harness import c_outputs, output_names, python_outputs
+
+from adcs_opt.codegen import CodegenError
+from adcs_opt.codegen.build import (
+    M4F_CC,
+    M4F_CFLAGS,
+    build_library,
+    double_routines,
+    heap_symbols,
+    section_sizes,
+    undefined_symbols,
+)
+from adcs_opt.codegen.csource import MATH_FUNCTIONS, float32_source
+from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, scenario_initial_state
+from adcs_opt.fsw.block import BlockStep, FswBlock
+from adcs_opt.fsw.chain import FlightSoftware
+
+
+def _relative(c, p):
+    scale = np.maximum(np.max(np.abs(p), axis=0), 1e-300)
+    return np.abs(c - p) / scale
+
+
+def test_double_step_equals_casadi_on_recorded_and_random_inputs(double_build, inputs):
+    fsw = double_build.sim.flight_software
+    assert inputs.t.size >= 1300
+    p = python_outputs(fsw, inputs.t, inputs.x, inputs.y)
+    c = c_outputs(double_build.library, inputs.t, inputs.x, inputs.y)
+    assert np.all(np.isfinite(p))
+    err = _relative(c, p)
+    worst = int(np.argmax(err.max(axis=0)))
+    assert err.max() < 1e-12, (output_names(fsw)[worst], err.max())
+    # Both branches of the conditional ran: full ticks (fresh samples) and quiet ones.
+    full = np.abs(inputs.t - np.round(inputs.t)) < 1e-9
+    assert full.sum() > 100 and (~full).sum() > 100
+
+
+def test_float32_step_within_the_stated_bound(float_build, inputs):
+    fsw = float_build.sim.flight_software
+    exact = np.abs(2.0 * inputs.t - np.round(2.0 * inputs.t)) < 1e-9
+    t, x, y = np.round(2.0 * inputs.t[exact]) / 2.0, inputs.x[exact], inputs.y[exact]
+    assert t.size >= 250
+    p = python_outputs(fsw, t, x, y)
+    c = c_outputs(float_build.library, t, x, y)
+    names = output_names(fsw)
+    err = _relative(c, p)
+    worst = int(np.argmax(err.max(axis=0)))
+    assert err.max() < 0.3, (names[worst], err.max())
+    n_x = fsw.n_states
+    for name, bound in (("est.q_BI", 1e-3), ("det.q_BI", 1e-3), ("obc.sun_I", 2e-3)):
+        cols = [j for j, s in enumerate(names) if s == name and j >= n_x]
+        if cols:
+            assert np.abs(c[:, cols] - p[:, cols]).max() < bound, name
+    u = slice(n_x, n_x + fsw.n_commands)
+    assert err[:, u].max() < 1e-5
+
+
+def test_objects_call_no_allocator_and_float32_no_double_routine(double_build, float_build):
+    for b in (double_build, float_build):
+        assert heap_symbols(b.built.objects) == set()
+    assert double_routines(float_build.built.objects) == set()
+    needed = set().union(*(undefined_symbols(o) for o in float_build.built.objects))
+    assert needed & {m + "f" for m in MATH_FUNCTIONS}, needed  # the float versions are what is called
+    # The double build does call double libm (the check detects it).
+    assert double_routines(double_build.built.objects)
+
+
+def test_float32_source_maps_literals_and_math():
+    src = "a=sqrt(x)*2.5000000000000000e+00+fmax(y,1e-300); /* sqrt(2.) */ b=atan2(a,1.);"
+    out = float32_source(src)
+    assert "sqrtf(x)*2.5000000000000000e+00f" in out and "fmaxf(y,FLT_MIN)" in out
+    assert "atan2f(a,1.f)" in out and "/* sqrt(2.) */" in out
+
+
+def test_recorded_inputs_through_main_c(double_build):
+    d = double_build.emitted.out_dir
+    make = subprocess.run(
+        ["make", "CC=gcc", "CFLAGS=-std=c99 -Wall -Wextra -Werror -O2 -fPIC", "run"],
+        cwd=d,
+        capture_output=True,
+        text=True,
+    )
+    assert make.returncode == 0, make.stderr
+    lines = dict(line.split(" ", 1) for line in make.stdout.splitlines() if line.startswith(("ticks", "max")))
+    assert int(lines["ticks"]) == double_build.emitted.n_recorded == 301
+    assert float(lines["max"].split()[2]) < 1e-12, lines
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
+def test_cmake_builds_the_library_and_example(double_build, tmp_path):
+    d = double_build.emitted.out_dir
+    cfg = subprocess.run(
+        ["cmake", "-S", str(d), "-B", str(tmp_path), "-DCMAKE_C_FLAGS=-Wall -Wextra -Werror -O1"],
+        capture_output=True,
+        text=True,
+    )
+    assert cfg.returncode == 0, cfg.stderr
+    build = subprocess.run(["cmake", "--build", str(tmp_path)], capture_output=True, text=True)
+    assert build.returncode == 0, build.stdout + build.stderr
+    assert (tmp_path / "libadcs_fsw.a").exists() and (tmp_path / "adcs_fsw_example").exists()
+
+
+@pytest.mark.skipif(shutil.which(M4F_CC) is None, reason="arm-none-eabi-gcc is not installed")
+def test_cortex_m4f_float32_build(float_build, tmp_path):
+    d = tmp_path / "m4f"
+    shutil.copytree(float_build.emitted.out_dir, d)
+    built = build_library(d, cc=M4F_CC, cflags=M4F_CFLAGS)
+    assert heap_symbols(built.objects, cc=M4F_CC) == set()
+    assert double_routines(built.objects, cc=M4F_CC) == set()
+    assert section_sizes(built.objects[0], cc=M4F_CC).text > 0
+
+
+def test_header_documents_every_signal_with_its_unit(double_build):
+    fsw = double_build.sim.flight_software
+    header = (double_build.emitted.out_dir / "adcs_fsw.h").read_text()
+    readme = (double_build.emitted.out_dir / "README.md").read_text()
+    signals = (
+        list(measurement_signals(double_build.sim.sensors))
+        + list(fsw.state_signals)
+        + list(fsw.command_signals)
+        + list(fsw.log_signals)
+    )
+    for s in signals:
+        assert f"/* {s.name} [{s.unit}]" in header, s.name
+        assert f"`{s.name}` | {s.size} | {s.unit} |" in readme, s.name
+    assert "components in the body frame B" in header and f"#define ADCS_FSW_N_STATES {fsw.n_states}" in header
+    for e in double_build.emitted.blocks:
+        assert f"int {e.c_name}(" in header and f"`{e.c_name}`" in readme
+
+
+def test_block_functions_compose_to_the_full_tick(double_build, inputs):
+    fsw = double_build.sim.flight_software
+    blocks = fsw.block_functions()
+    f = fsw.function()
+    for k in [i for i in range(inputs.n_recorded) if abs(inputs.t[i] - round(inputs.t[i])) < 1e-9][:5]:
+        t, x, y = inputs.t[k], inputs.x[k], inputs.y[k]
+        bus, i = {}, 0
+        for key, n in fsw.measurements:
+            bus[f"meas.{key}"] = y[i : i + n]
+            i += n
+        i = 0
+        for s in fsw.command_signals:
+            bus[f"held.{s.name}"] = x[i : i + s.size]
+            i += s.size
+        x_next, logs = [], []
+        for b, g in zip(fsw.blocks, blocks):
+            xb = x[i : i + b.state_size]
+            i += b.state_size
+            names = [g.name_in(j) for j in range(g.n_in())]
+            res = g.call({n: t if n == "t" else xb if n == "x" else bus[n] for n in names})
+            for name, v in res.items():
+                if name == "x_next":
+                    x_next.append(np.asarray(v).ravel())
+                elif not name.startswith("log."):
+                    bus[name] = np.asarray(v).ravel()
+            logs += [np.asarray(res[n]).ravel() for n in g.name_out() if n.startswith("log.")]
+        full_x, _, full_logs = (np.asarray(o).ravel() for o in f(t, x, y))
+        u = np.concatenate([bus.get(f"cmd.{s.name}", np.zeros(s.size)) for s in fsw.command_signals])
+        np.testing.assert_allclose(np.concatenate([u, *x_next]), full_x, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.concatenate(logs), full_logs, rtol=0, atol=1e-15)
+
+
+def test_c_block_entry_points_equal_casadi(double_build):
+    """Each adcs_fsw_block_<name> against its CasADi Function on 20 random inputs."""
+    import ctypes
+
+    lib = ctypes.CDLL(str(double_build.library.path))
+    work = np.zeros(1 << 16)
+    rng = np.random.default_rng(3)
+    for e in double_build.emitted.blocks:
+        g = e.function
+        assert g.sz_w() < work.size
+        fn = getattr(lib, e.c_name)
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_double] + [ctypes.c_void_p] * (len(e.inputs) - 1 + len(e.outputs) + 1)
+        for _ in range(20):
+            ins = [rng.uniform(0.2, 1.0, n) for _, _, n in e.inputs]
+            ins[0] = np.array([float(rng.integers(0, 100))])
+            outs = [np.empty(max(n, 1)) for _, _, n in e.outputs]
+            status = fn(ins[0][0], *[a.ctypes.data for a in ins[1:]], *[o.ctypes.data for o in outs], work.ctypes.data)
+            assert status == 0
+            ref = g.call([ca.DM(a) for a in ins])
+            for o, r, (_, c, _) in zip(outs, ref, e.outputs):
+                r = np.asarray(r).ravel()
+                np.testing.assert_allclose(o[: r.size], r, rtol=1e-12, atol=1e-300, err_msg=f"{e.block}.{c}")
+
+
+class _NoC(FswBlock):
+    name = "python_only"
+    stage = "control"
+    emits_c = False
+
+    def step(self, ctx, x):
+        return BlockStep()
+
+
+def test_a_block_without_a_c_form_is_named(orcasat_sim, tmp_path):
+    fsw = orcasat_sim.flight_software
+    bad = FlightSoftware(
+        blocks=fsw.blocks + (_NoC(),),
+        measurements=fsw.measurements,
+        command_signals=fsw.command_signals,
+        dt=fsw.dt,
+    )
+    with pytest.raises(CodegenError, match=r"block 'python_only' \(_NoC, stage control\) cannot be emitted as C"):
+        emit_flight_software(
+            bad,
+            tmp_path,
+            measurements=measurement_signals(orcasat_sim.sensors),
+            initial_state=scenario_initial_state(orcasat_sim),
+        )
+    assert not (tmp_path / "adcs_fsw.c").exists()
