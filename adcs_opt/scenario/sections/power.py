@@ -15,9 +15,11 @@ discharge_efficiency = 0.95      # stored energy delivered to the bus per unit d
 ```
 
 Ranges accepted at load: ``normal`` a direction (norm 1e-6 .. 1e6, normalised); ``peak_power_W``
-[0, 1e4]; the battery keys as written above (the limits at least two taper bands, 0.02, apart:
-:class:`~adcs_opt.models.power.Battery` tapers charge and discharge over the last 0.01 of state of
-charge before each limit).
+[0, 1e4]; ``capacity_Wh`` (0, 1e4] (required); ``min_soc`` [0, 1) (default 0.2); ``max_soc``
+[min_soc + 0.02, 1] (default 1); ``initial_soc`` [min_soc, max_soc] (default max_soc);
+``charge_efficiency``, ``discharge_efficiency`` (0, 1] (default 0.95). The limits lie at least two
+taper bands apart: :class:`~adcs_opt.models.power.Battery` tapers charge and discharge over the last
+0.01 of state of charge before each limit.
 
 With a ``[power]`` table the plant also carries the constant loads of the sensors (each
 ``[sensors.<kind>].power_W``) and of the on-board computer (``[obc].power_W``, or its default when
