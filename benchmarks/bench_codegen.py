@@ -1,0 +1,226 @@
+"""Benchmark: the C export of a scenario's flight software (``adcs-opt codegen``).
+
+Run: ``python benchmarks/bench_codegen.py [scenario] [--reps N]`` (default orcasat, 200 passes).
+
+Prints, on this machine:
+
+* ns per ``adcs_fsw_step`` on x86-64 (gcc -O2, double and float32) over the recorded ticks of a 10 s
+  run (the real mix: a full tick when a sensor sample is fresh, the quiet tick between), and the full
+  and quiet ticks apart;
+* ``size`` text / data / bss of the step object (``adcs_fsw.o``) and of the block entry points
+  (``adcs_fsw_blocks.o``), x86-64 -O2 and, with gcc-arm-none-eabi, the Cortex-M4F (-mcpu=cortex-m4 -mthumb
+  -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os) float32 and double builds, with the double-precision
+  routines each M4F build calls (``nm``);
+* the size lever: CasADi's C as generated vs the lean rewrite (:mod:`adcs_opt.codegen.csource`);
+* what dominates: each block's Function alone (operations, M4F float32 text).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from adcs_opt.codegen.build import (
+    M4F_CC,
+    M4F_CFLAGS,
+    build_library,
+    double_routines,
+    heap_symbols,
+    section_sizes,
+)
+from adcs_opt.codegen.csource import casadi_source, lean_source
+from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, record_run, scenario_initial_state
+from adcs_opt.scenario import load_scenario
+from adcs_opt.sim.setup import build_simulation
+
+X86_CFLAGS = "-std=c99 -O2"
+M4F_DOUBLE = M4F_CFLAGS.replace("-Wall -Wextra -Werror ", "")
+
+TIMER_C = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "adcs_fsw.h"
+
+static adcs_fsw_state x;
+static adcs_fsw_measurements y;
+static adcs_fsw_commands u;
+static adcs_fsw_logs logs;
+static adcs_fsw_work work;
+
+static double now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* argv: rows file (t, y per row, doubles), rows, passes, mode (0 all, 1 full ticks, 2 quiet ticks) */
+int main(int argc, char **argv) {
+  FILE *f = fopen(argv[1], "rb");
+  int n = atoi(argv[2]), reps = atoi(argv[3]), mode = atoi(argv[4]), r, k, j, m = 0;
+  double *rows = malloc(sizeof(double) * n * (1 + ADCS_FSW_N_MEASUREMENTS)), t0, best = 1e300, sink = 0;
+  int *use = malloc(sizeof(int) * n);
+  size_t want = (size_t)n * (1 + ADCS_FSW_N_MEASUREMENTS);
+  if (!f || fread(rows, sizeof(double), want, f) != want) return 2;
+  for (k = 0; k < n; ++k) {
+    double t = rows[k * (1 + ADCS_FSW_N_MEASUREMENTS)];
+    int full = (t - (double)(long)(t + 0.5)) < 1e-9 && (t - (double)(long)(t + 0.5)) > -1e-9;
+    if (mode == 0 || (mode == 1 && full) || (mode == 2 && !full)) use[m++] = k;
+  }
+  adcs_fsw_init(&x);
+  for (r = 0; r < 5; ++r) {
+    double el;
+    t0 = now();
+    for (j = 0; j < reps; ++j)
+      for (k = 0; k < m; ++k) {
+        double *row = rows + use[k] * (1 + ADCS_FSW_N_MEASUREMENTS);
+        adcs_real *py = (adcs_real *)&y;
+        int i;
+        for (i = 0; i < ADCS_FSW_N_MEASUREMENTS; ++i) py[i] = (adcs_real)row[1 + i];
+        adcs_fsw_step((adcs_real)row[0], &x, &y, &u, &logs, &work);
+        sink += ((adcs_real *)&u)[0];
+      }
+    el = (now() - t0) / ((double)reps * m);
+    if (el < best) best = el;
+  }
+  printf("%.1f %d %g\n", best * 1e9, m, sink);
+  return 0;
+}
+"""
+
+
+def _emit(sim, directory: Path, *, float32: bool, recorded):
+    return emit_flight_software(
+        sim.flight_software,
+        directory,
+        measurements=measurement_signals(sim.sensors),
+        initial_state=scenario_initial_state(sim),
+        float32=float32,
+        title="benchmark build",
+        recorded=recorded,
+    )
+
+
+def _time_steps(directory: Path, rows: np.ndarray, reps: int) -> dict[str, float]:
+    build_library(directory, cc="gcc", cflags=X86_CFLAGS)
+    (directory / "timer.c").write_text(TIMER_C)
+    exe = directory / "timer"
+    subprocess.run(
+        ["gcc", *X86_CFLAGS.split(), "timer.c", "libadcs_fsw.a", "-lm", "-o", str(exe)], cwd=directory, check=True
+    )
+    rows_file = directory / "rows.bin"
+    np.ascontiguousarray(rows, dtype=np.float64).tofile(rows_file)
+    out = {}
+    for mode, name in ((0, "mix"), (1, "full"), (2, "quiet")):
+        res = subprocess.run([str(exe), str(rows_file), str(rows.shape[0]), str(reps), str(mode)], capture_output=True)
+        out[name] = float(res.stdout.split()[0])
+    return out
+
+
+def _sizes(directory: Path, cc: str, cflags: str):
+    built = build_library(directory, cc=cc, cflags=cflags)
+    step, blocks = (section_sizes(o, cc=cc) for o in built.objects)
+    return built, step, blocks
+
+
+def _fmt(s) -> str:
+    return f"text {s.text:>7,}  data {s.data:>5,}  bss {s.bss:>3,}"
+
+
+def _raw_object(fn, directory: Path, *, cc: str, cflags: str, real: str, lean: bool, float32: bool):
+    """Text of the step Function alone, CasADi's C as generated (lean=False) or rewritten."""
+    src = casadi_source([fn], name="adcs_fsw", real=real, verbose=not lean)
+    if lean:
+        src = lean_source(src, [fn.name()], float32=float32)
+        src += "\nint use_step(const casadi_real **a, casadi_real **r, casadi_int *iw, casadi_real *w) {\n"
+        src += f"  return {fn.name()}_casadi(a, r, iw, w, 0);\n}}\n"
+    path = directory / f"raw_{real}_{int(lean)}.c"
+    path.write_text(src)
+    obj = path.with_suffix(".o")
+    subprocess.run([cc, *cflags.split(), "-c", str(path), "-o", str(obj)], check=True, capture_output=True)
+    return section_sizes(obj, cc=cc).text, double_routines([obj], cc=cc)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario", nargs="?", default="orcasat")
+    ap.add_argument("--reps", type=int, default=200)
+    args = ap.parse_args()
+    sim = build_simulation(load_scenario(args.scenario))
+    fsw = sim.flight_software
+    recorded = record_run(sim, 10.0)
+    rows = np.column_stack([recorded[0], recorded[1]])
+    have_arm = shutil.which(M4F_CC) is not None
+    print(f"adcs-opt codegen benchmark, {dt.date.today()}, {platform.machine()} {platform.processor() or ''}".strip())
+    print(f"  cpu: {_cpu()}; load average {os.getloadavg()[0]:.2f}; gcc {_version('gcc')}")
+    f = fsw.function()
+    print(
+        f"  scenario {args.scenario}: blocks {[b.name for b in fsw.blocks]}; y {fsw.n_measurements}, "
+        f"x {fsw.n_states}, u {fsw.n_commands}, logs {sum(s.size for s in fsw.log_signals)}; "
+        f"work w {f.sz_w()} reals"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for float32 in (False, True):
+            d = tmp / ("float32" if float32 else "double")
+            _emit(sim, d, float32=float32, recorded=recorded)
+            ns = _time_steps(d, rows, args.reps)
+            _, step, blocks = _sizes(d, "gcc", X86_CFLAGS)
+            label = "float32" if float32 else "double "
+            print(
+                f"x86-64 {label}: {ns['mix']:.0f} ns/step over the recorded ticks "
+                f"(full tick {ns['full']:.0f} ns, quiet tick {ns['quiet']:.0f} ns)"
+            )
+            print(f"    step   adcs_fsw.o        {_fmt(step)}")
+            print(f"    blocks adcs_fsw_blocks.o {_fmt(blocks)}")
+            if have_arm:
+                flags = M4F_CFLAGS if float32 else M4F_DOUBLE
+                built, step, blocks = _sizes(d, M4F_CC, flags)
+                dbl = sorted(double_routines(built.objects[:1], cc=M4F_CC))
+                heap = heap_symbols(built.objects, cc=M4F_CC)
+                print(f"  Cortex-M4F {label} -Os:")
+                print(f"    step   adcs_fsw.o        {_fmt(step)}")
+                print(f"    blocks adcs_fsw_blocks.o {_fmt(blocks)}")
+                print(f"    double routines called by the step: {dbl or 'none'}; allocator: {sorted(heap) or 'none'}")
+        if have_arm:
+            print("Size lever (the step alone, Cortex-M4F -Os, text bytes):")
+            raw_d, dd = _raw_object(f, tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="double", lean=False, float32=False)
+            raw_f, df = _raw_object(f, tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=False, float32=False)
+            lean_f, dl = _raw_object(f, tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=True, float32=True)
+            print(f"  CasADi as generated, double:                     {raw_d:>7,}  double routines {len(dd)}")
+            print(f"  CasADi as generated, casadi_real=float:          {raw_f:>7,}  double routines {sorted(df)}")
+            print(f"  lean rewrite + float literals and libm (emitted): {lean_f:>7,}  double routines {sorted(dl)}")
+            print("What dominates (each block's Function alone, float32, Cortex-M4F -Os):")
+            for b, g in zip(fsw.blocks, fsw.block_functions()):
+                text, _ = _raw_object(g, tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=True, float32=True)
+                print(f"  {b.name:<14} {type(b).__name__:<22} {g.n_instructions():>6,} operations  text {text:>7,}")
+        else:
+            print("(arm-none-eabi-gcc not installed: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)")
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip() + f" ({os.cpu_count()} cores)"
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _version(cc: str) -> str:
+    out = subprocess.run([cc, "-dumpfullversion"], capture_output=True, text=True).stdout.strip()
+    return out or "?"
+
+
+if __name__ == "__main__":
+    main()
