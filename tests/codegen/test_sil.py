@@ -1,10 +1,9 @@
 """Software in the loop: the emitted C library in place of the Python flight software.
 
 The SIL run (reference path, ``adcs_fsw_step`` through ctypes each tick) equals the default run
-(compiled loop, Python flight software compiled by CasADi) to 1e-9 of each column's scale. The test
-runs 1,200 s of ORCASat rather than one orbit (5,554 s: about 40 s of the per-tick reference path on
-this machine); one orbit was checked when the export was written (README, "C export of the flight
-software"). Also the command line: ``adcs-opt codegen`` and ``simulate --flight-software c``.
+(compiled loop, Python flight software compiled by CasADi) to 1e-9 of each column's scale over one
+orbit of ORCASat (5,554 s, 55,540 ticks; measured: identical rows). Also the command line:
+``adcs-opt codegen`` and ``simulate --flight-software c``.
 """
 
 from __future__ import annotations
@@ -18,7 +17,7 @@ from adcs_opt.cli import main
 from adcs_opt.codegen.sil import sil_flight_software
 from adcs_opt.sim.engine import run
 
-SPAN_S = 1200.0
+SPAN_S = 5554.0  # one orbit of a = 6768.24 km
 
 
 def _assert_rows_equal(a, b, columns, *, tol=1e-9):
