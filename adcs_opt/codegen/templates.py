@@ -478,8 +478,9 @@ def readme(*, title, float32, dt, groups, blocks, block_docs, n_recorded, work) 
             f"`recorded_inputs.csv` holds {n_recorded} ticks of a simulated run of the scenario (`t [s]` and the "
             "sensor outputs, the columns of `adcs_fsw_measurements` in order); `recorded_outputs.csv` the commands "
             "and logs the Python flight software produced on them. `make run` steps the C library through them "
-            "from `adcs_fsw_init` and prints the largest relative difference (about 1e-15 in double; in float32 "
-            "the filter runs in single precision and the difference is that of the precision).\n"
+            "from `adcs_fsw_init` and prints the largest relative difference (0 in double: the same operations in "
+            "the same order; in float32 the whole chain runs in single precision and the difference is that of the "
+            "precision).\n"
         )
     else:
         parts.append("None were shipped (`--record 0`).\n")
@@ -489,6 +490,7 @@ def readme(*, title, float32, dt, groups, blocks, block_docs, n_recorded, work) 
             "Every operation runs in float (24-bit mantissa). The time `t` and the on-board Julian date formed from "
             "it lose resolution as they grow (float spacing 5e-4 s at t = 5000 s; the Julian date near 2.46e6 days "
             "is held to 0.25 day inside the sun model), so the sun reference is the dominant single-precision "
-            "error; keep the epoch recent.\n"
+            "error; and a comparison of the time with a sample instant to 1e-9 s (a torquer duty cycle) cannot be "
+            "resolved in float at ticks k * 0.1 s, so such a decision can differ on the boundary tick.\n"
         )
     return "\n".join(parts)
