@@ -179,6 +179,10 @@ def _simulate(args) -> int:
         f"wrote {len(paths)} files to {out}"
     )
     for key in (
+        "detumble_time_s",
+        "nominal_from_s",
+        "mean_pointing_error_deg",
+        "p95_pointing_error_deg",
         "mean_pointing_error_nadir_deg",
         "mean_estimation_error_deg",
         "p95_estimation_error_deg",

@@ -20,7 +20,8 @@ from adcs_opt.models.plant import Signal
 
 
 class WheelTorqueAllocation(FswBlock):
-    """``tau_w = -D tau_B`` with the minimum-norm ``D = G_B^+`` (N x 3)."""
+    """``tau_w = -D tau_B + tau_w_direct`` with the minimum-norm ``D = G_B^+`` (N x 3): the body torque
+    ``ctrl.tau_B`` distributed, plus wheel torques ``ctrl.tau_w`` a law asks for directly."""
 
     name = "alloc_wheels"
     stage = "allocation"
@@ -31,8 +32,34 @@ class WheelTorqueAllocation(FswBlock):
         self.logs = (Signal("tau_cmd", self.D.shape[0], "N m"),)
 
     def step(self, ctx: FswContext, x) -> BlockStep:
-        tau_w = wheel_torque_distribution(self.D, ctx.get("ctrl.tau_B", reader=self.name))
+        tau_w = bk.zeros(self.D.shape[0], like=ctx.t)
+        if ctx.has("ctrl.tau_B"):
+            tau_w = tau_w + wheel_torque_distribution(self.D, ctx.get("ctrl.tau_B"))
+        if ctx.has("ctrl.tau_w"):
+            tau_w = tau_w + ctx.get("ctrl.tau_w")
         return BlockStep(publish={f"cmd.{self.commands[0]}": tau_w}, logs={"tau_cmd": tau_w})
+
+
+class MagnetorquerAllocation(FswBlock):
+    """The dipole contributions ``ctrl.m_B.<law>`` summed, mapped to the coils by the minimum-norm
+    inverse of their axes (``m_coil = A^+ m_B``) and clipped to each coil's rated dipole."""
+
+    name = "alloc_mtq"
+    stage = "allocation"
+
+    def __init__(self, coil_axes_B, *, m_max: float, command: str = "mtq.m_cmd"):
+        self.axes_pinv = np.linalg.pinv(np.asarray(coil_axes_B, float))
+        self.m_max = float(m_max)
+        self.commands = (command,)
+        self.logs = (Signal("m_cmd", self.axes_pinv.shape[0], "A m^2"),)
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        parts = [v for k, v in ctx.bus.items() if k.startswith("ctrl.m_B.")]
+        m_B = parts[0] if parts else bk.zeros(3, like=ctx.t)
+        for v in parts[1:]:
+            m_B = m_B + v
+        m = bk.clip(bk.matmul(self.axes_pinv, m_B), -self.m_max, self.m_max)
+        return BlockStep(publish={f"cmd.{self.commands[0]}": m}, logs={"m_cmd": m})
 
 
 class CMGSteering(FswBlock):

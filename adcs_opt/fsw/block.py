@@ -3,7 +3,7 @@
 The on-board software (seed Figure 2, ADCS area) is a chain of blocks, run once per on-board
 computer tick in the order of :data:`STAGES`::
 
-    sensing -> obc -> determination -> estimation -> guidance -> control -> allocation
+    sensing -> obc -> determination -> estimation -> mode -> guidance -> control -> allocation
 
 Each block declares its discrete states, the bus signals it publishes and its logged signals as
 :class:`~adcs_opt.models.plant.Signal` s, and gives a symbolic :meth:`FswBlock.step`. Blocks talk through
@@ -15,10 +15,15 @@ one flat *bus* of named expressions, with the naming scheme:
     on-board references in ECI (``ref.sun_I``, ``ref.B_I``, ``ref.r_I``, ``ref.v_I``, ``ref.nadir_I``);
 ``att.<name>``
     the attitude knowledge the control side uses (``att.q_BI``, ``att.omega_BI_B``, ``att.valid``);
+``mode.<name>``
+    the mode manager's output: ``mode.mode`` (0 safe, 1 detumble, 2 acquisition, 3 nominal) and a
+    0/1 indicator per mode (``mode.detumble`` ...); laws gate their commands by them;
 ``target.<name>``
     guidance output (``target.q_BI``, ``target.omega_BI_B`` [rad/s], body frame of the target);
 ``ctrl.<name>``
-    control output (``ctrl.tau_B`` [N m] demanded of the momentum devices, ``ctrl.m_B`` [A m^2]);
+    control output: ``ctrl.tau_B`` [N m] demanded of the momentum devices, ``ctrl.tau_w`` [N m] wheel
+    torques asked directly, and dipole contributions ``ctrl.m_B.<law>`` [A m^2] that the magnetorquer
+    allocation sums;
 ``held.<plant input>``
     the command applied since the previous tick (what a filter that models the actuators sees);
 ``cmd.<plant input>``
@@ -41,7 +46,7 @@ from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.plant import Signal
 
 #: Order in which the blocks of one tick run.
-STAGES = ("sensing", "obc", "determination", "estimation", "guidance", "control", "allocation")
+STAGES = ("sensing", "obc", "determination", "estimation", "mode", "guidance", "control", "allocation")
 
 
 class FlightSoftwareError(AdcsOptError):
@@ -140,6 +145,10 @@ class FswBlock(ABC):
     def step(self, ctx: FswContext, x) -> BlockStep:
         """One tick: read the bus through ``ctx``, return the next state, publications and logs."""
 
+    #: prefix of the log columns (None: the block's name; "": none, the signal name alone)
+    log_prefix: str | None = None
+
     def log_signals(self) -> tuple[Signal, ...]:
         """Log signals with their full column prefix ``f"{name}.{signal}"``."""
-        return tuple(Signal(f"{self.name}.{s.name}", s.size, s.unit, s.labels) for s in self.logs)
+        prefix = self.name if self.log_prefix is None else self.log_prefix
+        return tuple(Signal(f"{prefix}.{s.name}" if prefix else s.name, s.size, s.unit, s.labels) for s in self.logs)

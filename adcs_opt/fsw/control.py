@@ -82,6 +82,67 @@ class QuaternionFeedback(FswBlock):
         e = sgn * bk.vec(q_e[0], q_e[1], q_e[2])
         h = ctx.bus.get("att.h_B", 0.0 * w)
         tau = -bk.matmul(self.Kp, e) - bk.matmul(self.Kd, w_e) + bk.cross(w, bk.matmul(self.J_B, w) + h)
-        # No command before the attitude is known.
+        # No command before the attitude is known, nor outside nominal mode.
         tau = ctx.get("att.valid", reader=self.name) * tau
+        if ctx.has("mode.nominal"):
+            tau = ctx.get("mode.nominal") * tau
         return BlockStep(publish={"ctrl.tau_B": tau}, logs={"tau_B": tau, "pointing_error": error_angle(q_e)})
+
+
+class MagneticLQR(FswBlock):
+    """ORCASat's nominal law: the orbit-averaged discrete LQR for magnetorquers and a momentum-bias
+    wheel (:func:`adcs_opt.synthesis.magnetic.averaged_magnetic_lqr`), about the guidance target.
+
+    State on board: ``theta = 2 sgn(q_e4) vec(q_e)`` with ``q_e = q_BI (x) q_RI^-1``,
+    ``omega_e = omega_BI_B - A(q_e) omega_RI_R``, and the wheels' momentum error from the tachometer,
+    ``h_w = J_w (Omega + g . omega) - h_w0``; input ``u = [m_cmd, tau_w]`` by
+    :func:`adcs_opt.synthesis.magnetic.lqr_command` at the measured field. Active in nominal mode
+    (always without a mode manager) once the attitude is known. Publishes ``ctrl.m_B.lqr`` (body dipole
+    from the coil commands) and ``ctrl.tau_w``; logs the input and the pointing error.
+    """
+
+    name = "ctrl"
+    stage = "control"
+
+    def __init__(self, design, *, magnetometer: str, coil_axes_B, tachometer: str | None, G_B=None, J_rotor=0.0):
+        self.design = design
+        self.magnetometer, self.tachometer = magnetometer, tachometer
+        self.coil_axes_B = np.asarray(coil_axes_B, float)
+        self.G_B = None if G_B is None else np.asarray(G_B, float)
+        self.J_rotor = float(J_rotor)
+        self.n_coils = self.coil_axes_B.shape[1]
+        self.n_wheels = 0 if self.G_B is None else self.G_B.shape[1]
+        if self.n_wheels and tachometer is None:
+            raise ValueError("MagneticLQR with wheels needs a wheel tachometer (the momentum error is a state)")
+        self.logs = (
+            Signal("m_cmd", self.n_coils, "A m^2"),
+            Signal("tau_w", max(self.n_wheels, 1), "N m"),
+            Signal("pointing_error", 1, "rad"),
+        )
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        q = ctx.get("att.q_BI", reader=self.name)
+        w = ctx.get("att.omega_BI_B", reader=self.name)
+        q_e = quaternion_error(q, ctx.get("target.q_RI", reader=self.name))
+        w_e = w - bk.matmul(quat_to_dcm(q_e), ctx.get("target.omega_RI_R", reader=self.name))
+        sgn = bk.where(q_e[3] < 0, -1.0, 1.0)
+        theta = 2.0 * sgn * bk.vec(q_e[0], q_e[1], q_e[2])
+        parts = [theta, w_e]
+        if self.n_wheels:
+            speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name)
+            h_w = self.J_rotor * (speed + bk.matmul(self.G_B.T, w))
+            parts.append(h_w - self.design.h_wheel0)
+        x_err = bk.concat(*parts)
+        from adcs_opt.synthesis.magnetic import lqr_command
+
+        B = ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name)
+        u = lqr_command(self.design, x_err, B)
+        gate = ctx.get("att.valid", reader=self.name)
+        if ctx.has("mode.nominal"):
+            gate = gate * ctx.get("mode.nominal")
+        m_cmd = gate * u[0 : self.n_coils]
+        tau_w = gate * u[self.n_coils :] if self.n_wheels else 0.0 * m_cmd[0:1]
+        pub = {"ctrl.m_B.lqr": bk.matmul(self.coil_axes_B, m_cmd)}
+        if self.n_wheels:
+            pub["ctrl.tau_w"] = tau_w
+        return BlockStep(publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error_angle(q_e)})

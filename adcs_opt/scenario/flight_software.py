@@ -5,9 +5,10 @@ Registered in :data:`adcs_opt.scenario.resolve.FSW_BUILDERS`, in chain order:
 1. :func:`attitude_knowledge` (``[sensors.*]``, ``[estimation]``, ``[obc]``): sample freshness, the
    on-board computer, static determination when the suite has a sun sensor and a magnetometer, the
    recursive filter;
-2. :func:`guidance` (``[guidance]``);
-3. :func:`control` (``[control]``);
-4. :func:`allocation`: the control torque to the wheel cluster or the CMG cluster.
+2. :func:`modes` (``[modes]``): the mode manager;
+3. :func:`guidance` (``[guidance]``);
+4. :func:`control` (``[control]``): detumbling law, pointing law, momentum dumping;
+5. :func:`allocation`: dipoles to the magnetorquers, torques to the wheel cluster or the CMG cluster.
 """
 
 from __future__ import annotations
@@ -15,11 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from adcs_opt import backend as bk
-from adcs_opt.fsw.allocation import CMGSteering, WheelTorqueAllocation
-from adcs_opt.fsw.control import QuaternionFeedback
+from adcs_opt.control.magnetic import bdot_gain_avanzini
+from adcs_opt.conventions import R_EARTH_M
+from adcs_opt.fsw.allocation import CMGSteering, MagnetorquerAllocation, WheelTorqueAllocation
+from adcs_opt.fsw.control import MagneticLQR, QuaternionFeedback
 from adcs_opt.fsw.determination import StaticDetermination, SunSource
+from adcs_opt.fsw.detumble import MagneticDetumble, MomentumDump
 from adcs_opt.fsw.estimation import FilterBlock, WheelMomentumSource
 from adcs_opt.fsw.guidance import InertialTarget, NadirTarget
+from adcs_opt.fsw.modes import ModeManager
 from adcs_opt.fsw.onboard_environment import OnboardEnvironment
 from adcs_opt.fsw.sensing import SampleFreshness
 from adcs_opt.models.actuators.wheels import distribution_matrix
@@ -27,7 +32,7 @@ from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.resolve import FswBuildContext, register_fsw_builder
 from adcs_opt.scenario.sections.estimation import CSS_SIGMA_RAD, EstimationConfig, build_estimator
 from adcs_opt.scenario.sections.obc import ObcConfig, build_obc
-from adcs_opt.scenario.sections.pointing import ControlConfig, GuidanceConfig
+from adcs_opt.scenario.sections.pointing import ControlConfig, GuidanceConfig, ModesConfig
 from adcs_opt.scenario.sections.sensors import TACHOMETER_KIND
 
 _DEG = np.pi / 180.0
@@ -121,6 +126,34 @@ def attitude_knowledge(ctx: FswBuildContext):
 
 
 @register_fsw_builder
+def modes(ctx: FswBuildContext):
+    cfg: ModesConfig | None = ctx.section("modes")
+    if cfg is None:
+        return []
+    if not ctx.sensors:
+        raise ScenarioError("modes", "[modes]", "the mode manager runs on board: it needs [sensors.*] tables")
+    for name in cfg.safe_on_failure:
+        if name not in ctx.sensor_kinds:
+            raise ScenarioError(
+                "modes.safe_on_failure", name, f"not a configured sensor; sensors: {sorted(ctx.sensor_kinds)}"
+            )
+    gyros = ctx.sensors_of_kind("gyro")
+    if not gyros and not ctx.published_by("estimation"):
+        raise ScenarioError("modes", "[modes]", "the mode manager needs a rate: fit a [sensors.gyro] or a filter")
+    return [
+        ModeManager(
+            detumble_rate_rad_s=cfg.detumble_rate_rad_s,
+            tumble_rate_rad_s=cfg.tumble_rate_rad_s,
+            dwell_s=cfg.dwell_s,
+            gyro=gyros[0].name if gyros else None,
+            watched=cfg.safe_on_failure,
+            failure_timeout_s=cfg.failure_timeout_s,
+            initial_mode=cfg.initial_mode,
+        )
+    ]
+
+
+@register_fsw_builder
 def guidance(ctx: FswBuildContext):
     cfg: GuidanceConfig = ctx.section("guidance", GuidanceConfig())
     if cfg.mode == "none":
@@ -130,24 +163,139 @@ def guidance(ctx: FswBuildContext):
     return [InertialTarget(cfg.target_q)] if cfg.mode == "inertial" else [NadirTarget()]
 
 
+def _orbit_rate_and_inclination(scenario) -> tuple[float, float]:
+    r, v = scenario_epoch_state(scenario)
+    h = np.cross(r, v)
+    return float(np.linalg.norm(h) / np.dot(r, r)), float(np.arccos(np.clip(h[2] / np.linalg.norm(h), -1, 1)))
+
+
+def scenario_epoch_state(scenario):
+    from adcs_opt.models.orbit import orbit_trajectory
+
+    st = orbit_trajectory(scenario.orbit, np.array([0.0]), epoch_utc=scenario.simulation.epoch_utc)
+    return st.r_I[:, 0], st.v_I[:, 0]
+
+
+#: Dipole term of the main field [T] (IGRF-14 |g10| ~ 29.4 uT) for the classic B-dot's default gain.
+_B_EQUATOR_T = 29.4e-6
+
+
+def _detumble_block(ctx: FswBuildContext, cfg: ControlConfig):
+    mags = ctx.sensors_of_kind("magnetometer")
+    mtq = ctx.components.get("mtq")
+    if mtq is None:
+        raise ScenarioError("control.detumble_law", cfg.detumble_law, "needs [actuators.magnetorquers]")
+    if not mags:
+        raise ScenarioError("control.detumble_law", cfg.detumble_law, "needs a [sensors.magnetometer]")
+    gyros = ctx.sensors_of_kind("gyro")
+    if cfg.detumble_law == "omega_cross_b" and not gyros:
+        raise ScenarioError("control.detumble_law", cfg.detumble_law, "the omega x B law needs a [sensors.gyro]")
+    gain = cfg.detumble_gain
+    if gain is None:
+        # Avanzini & Giulietti (2012): k = 2 n (1 + sin xi_m) J_min, with the orbit inclination for xi_m
+        # (the geomagnetic inclination differs from it by the dipole tilt, ~10 deg: stated approximation).
+        n, inc = _orbit_rate_and_inclination(ctx.scenario)
+        J_min = float(np.min(np.linalg.eigvalsh(ctx.scenario.spacecraft.inertia_B)))
+        gain = bdot_gain_avanzini(n, inc, J_min)
+        if cfg.detumble_law == "bdot":
+            # Same damping for the classic law: torque ~ k |B|^2 omega, with the orbit-mean |B| of a dipole
+            # (1.38 B_eq (R_E / r)^3 averaged over latitude at this inclination, to ~10 %).
+            r, _ = scenario_epoch_state(ctx.scenario)
+            B_mean = 1.38 * _B_EQUATOR_T * (R_EARTH_M / np.linalg.norm(r)) ** 3
+            gain = gain / B_mean**2
+    return MagneticDetumble(
+        cfg.detumble_law,
+        gain=gain,
+        m_max=mtq.params.m_max,
+        magnetometer=mags[0].name,
+        mag_period_s=mags[0].period_s,
+        gyro=gyros[0].name if gyros else None,
+        bang_bang_width=cfg.bang_bang_width_T_s,
+        torquer_off_s=cfg.torquer_off_s,
+    )
+
+
 @register_fsw_builder
 def control(ctx: FswBuildContext):
     cfg: ControlConfig = ctx.section("control", ControlConfig())
+    blocks = []
+    if cfg.detumble_law != "none":
+        blocks.append(_detumble_block(ctx, cfg))
     if cfg.law == "none":
-        return []
+        return blocks
     if not ctx.published_by("guidance"):
         raise ScenarioError("control.law", cfg.law, "a pointing law needs a target: set [guidance] mode")
     if not ctx.published_by("estimation"):
         raise ScenarioError("control.law", cfg.law, "a pointing law needs an attitude filter ([estimation] filter)")
-    return [
-        QuaternionFeedback(
-            ctx.scenario.spacecraft.inertia_B,
-            natural_frequency_rad_s=cfg.natural_frequency_rad_s,
-            damping_ratio=cfg.damping_ratio,
-            Kp=getattr(cfg, "Kp", None),  # [control] gains_file
-            Kd=getattr(cfg, "Kd", None),
+    wheels, mtq = ctx.components.get("wheels"), ctx.components.get("mtq")
+    tachs = ctx.sensors_of_kind(TACHOMETER_KIND)
+    if cfg.law == "quaternion_feedback":
+        blocks.append(
+            QuaternionFeedback(
+                ctx.scenario.spacecraft.inertia_B,
+                natural_frequency_rad_s=cfg.natural_frequency_rad_s,
+                damping_ratio=cfg.damping_ratio,
+                Kp=cfg.Kp,  # [control] gains_file
+                Kd=cfg.Kd,
+            )
         )
-    ]
+    else:
+        mags = ctx.sensors_of_kind("magnetometer")
+        if mtq is None or not mags:
+            raise ScenarioError(
+                "control.law", cfg.law, "the magnetic LQR needs [actuators.magnetorquers] and a [sensors.magnetometer]"
+            )
+        if wheels is not None and not tachs:
+            raise ScenarioError(
+                "control.law", cfg.law, "the magnetic LQR's wheel momentum state needs a [sensors.wheel_tachometer]"
+            )
+        # The gains are synthesised from the scenario's own plant (as the gimbal LQR is at build time).
+        from adcs_opt.synthesis.magnetic import MagneticDesignError, averaged_magnetic_lqr, scenario_design_context
+
+        try:
+            design = averaged_magnetic_lqr(
+                scenario_design_context(ctx.scenario, ctx.components.values()),
+                max_attitude_error_rad=cfg.max_attitude_error_rad,
+                max_rate_error_rad_s=cfg.max_rate_error_rad_s,
+                max_momentum_error_Nms=cfg.max_momentum_error_Nms,
+                max_dipole_Am2=mtq.params.m_max,
+                max_wheel_torque_Nm=cfg.max_wheel_torque_Nm,
+                wheels="wheels" if wheels is not None else None,
+            )
+        except MagneticDesignError as exc:
+            raise ScenarioError("control.law", cfg.law, str(exc)) from None
+        blocks.append(
+            MagneticLQR(
+                design,
+                magnetometer=mags[0].name,
+                coil_axes_B=mtq.params.axes_B,
+                tachometer=tachs[0].name if tachs else None,
+                G_B=None if wheels is None else wheels.geometry.G_B,
+                J_rotor=0.0 if wheels is None else wheels.motor.J_rotor,
+            )
+        )
+    if cfg.desaturation_gain_per_s > 0:
+        mags = ctx.sensors_of_kind("magnetometer")
+        if wheels is None or mtq is None or not tachs or not mags:
+            raise ScenarioError(
+                "control.desaturation_gain_per_s",
+                cfg.desaturation_gain_per_s,
+                "desaturation needs [actuators.wheels], [actuators.magnetorquers], a magnetometer and a tachometer",
+            )
+        G = np.asarray(wheels.geometry.G_B, float)
+        h0 = G @ np.asarray(wheels.initial_state(omega0_BI_B=np.zeros(3))[: G.shape[1]], float)
+        blocks.append(
+            MomentumDump(
+                gain=cfg.desaturation_gain_per_s,
+                magnetometer=mags[0].name,
+                tachometer=tachs[0].name,
+                G_B=G,
+                J_rotor=wheels.motor.J_rotor,
+                h_target_B=h0,
+                m_max=mtq.params.m_max,
+            )
+        )
+    return blocks
 
 
 @register_fsw_builder
@@ -155,28 +303,37 @@ def allocation(ctx: FswBuildContext):
     laws = ctx.published_by("control")
     if not laws:
         return []
-    wheels, cmg = ctx.components.get("wheels"), ctx.components.get("cmg")
-    law = ctx.section("control").law
+    cfg: ControlConfig = ctx.section("control", ControlConfig())
+    wheels, cmg, mtq = ctx.components.get("wheels"), ctx.components.get("cmg"), ctx.components.get("mtq")
+    out = []
+    if mtq is not None and (cfg.detumble_law != "none" or cfg.law == "magnetic_lqr" or cfg.desaturation_gain_per_s > 0):
+        out.append(MagnetorquerAllocation(mtq.params.axes_B, m_max=mtq.params.m_max, command=f"{mtq.name}.m_cmd"))
+    if cfg.law == "magnetic_lqr":
+        if wheels is not None:
+            out.append(WheelTorqueAllocation(distribution_matrix(wheels.geometry), command=f"{wheels.name}.tau_cmd"))
+        return out
+    if cfg.law != "quaternion_feedback":
+        return out
     if (wheels is None) == (cmg is None):
         raise ScenarioError(
             "control.law",
-            law,
+            cfg.law,
             "the control torque goes to one momentum-device cluster: fit exactly one of [actuators.wheels] "
             "and [actuators.cmg]",
         )
     if wheels is not None:
-        return [WheelTorqueAllocation(distribution_matrix(wheels.geometry), command=f"{wheels.name}.tau_cmd")]
+        return out + [WheelTorqueAllocation(distribution_matrix(wheels.geometry), command=f"{wheels.name}.tau_cmd")]
     encoders = ctx.sensors_of_kind("gimbal_encoder")
     if not encoders:
         raise ScenarioError(
             "sensors.gimbal_encoder", None, "a CMG steering law needs the gimbal angles: add [sensors.gimbal_encoder]"
         )
-    cfg = ctx.scenario.sections["actuators"].cmg
-    return [
+    c = ctx.scenario.sections["actuators"].cmg
+    return out + [
         CMGSteering(
             cmg.geometry,
-            law=cfg.steering,
-            params=cfg.steering_params,
+            law=c.steering,
+            params=c.steering_params,
             encoder=encoders[0].name,
             command=f"{cmg.name}.delta_dot_cmd",
         )

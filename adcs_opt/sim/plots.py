@@ -276,7 +276,7 @@ def plot_actuators(df, out: Path) -> Path | None:
     speed = [c for c in df.columns if c.endswith("[rad/s]") and ".speed" in c]
     if speed:
         panels.append(("wheel speed [rpm]", {c.split(" ")[0]: df[c] * 60 / (2 * np.pi) for c in speed}))
-    dip = [c for c in df.columns if ".m_cmd" in c]
+    dip = [c for c in df.columns if c.startswith("mtq.m_cmd")]  # the plant input: the dipole applied
     if dip:
         panels.append(("magnetorquer dipole command [A m^2]", {c.split(" ")[0]: df[c] for c in dip}))
     delta = [c for c in df.columns if ".delta_" in c and c.endswith("[rad]") and "dot" not in c]

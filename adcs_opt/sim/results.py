@@ -13,7 +13,7 @@ import pandas as pd
 
 from adcs_opt.sim.engine import RawResult, Simulation
 from adcs_opt.sim.onboard_report import estimation_summary
-from adcs_opt.sim.truth import EST_ERROR_ANGLE
+from adcs_opt.sim.truth import EST_ERROR_ANGLE, POINTING_ERROR
 
 TIME_INDEX = "t [s]"
 
@@ -49,6 +49,52 @@ def to_frame(sim: Simulation, raw: RawResult) -> pd.DataFrame:
     df = df.loc[:, ~df.columns.duplicated()]
     df.index = pd.Index(raw.t_s, name=TIME_INDEX)
     return df
+
+
+#: Settle window after the switch to nominal mode before the pointing statistics start [s].
+NOMINAL_SETTLE_S = 1800.0
+
+
+def mode_summary(sim: Simulation, frame: pd.DataFrame) -> dict[str, Any]:
+    """Mode and pointing figures: ``detumble_time_s`` (the first time from which the true rate stays
+    below the mode manager's detumble threshold), ``nominal_from_s`` (the first tick in nominal mode),
+    and over nominal mode from ``NOMINAL_SETTLE_S`` after that switch: ``mean_pointing_error_deg`` and
+    ``p95_pointing_error_deg`` (true body vs target frame) and ``mean_estimation_error_deg``. Without a
+    mode manager the pointing statistics cover the whole run after the settle window. A figure whose
+    event does not happen in the run (nominal mode never reached, the rate never settling) is absent."""
+    out: dict[str, Any] = {}
+    t = frame.index.to_numpy(float)
+    nominal = np.ones(t.size, dtype=bool)
+    start = 0.0
+    if "mode [-]" in frame.columns:
+        mode = frame["mode [-]"].to_numpy(float)
+        nominal = np.abs(mode - 3.0) < 0.5
+        if not nominal.any():  # never reached: no nominal-mode figures (a run may end in detumble)
+            return out
+        out["nominal_from_s"] = start = float(t[np.argmax(nominal)])
+        fsw = sim.flight_software
+        threshold = fsw.block("mode").detumble_rate if fsw is not None else None
+        if threshold is not None:
+            w = frame[[c for c in frame.columns if c.startswith("omega_BI_B_")]].to_numpy()
+            fast = np.linalg.norm(w, axis=1) >= threshold
+            last = np.flatnonzero(fast)
+            if not last.size:
+                out["detumble_time_s"] = 0.0
+            elif last[-1] + 1 < t.size:
+                out["detumble_time_s"] = float(t[last[-1] + 1])
+    if POINTING_ERROR in frame.columns:
+        sel = nominal & (t >= start + NOMINAL_SETTLE_S)
+        if sel.any():
+            err = np.degrees(frame[POINTING_ERROR].to_numpy(float)[sel])
+            out["mean_pointing_error_deg"] = float(np.nanmean(err))
+            out["p95_pointing_error_deg"] = float(np.nanpercentile(err, 95))
+            out["pointing_summary_from_s"] = float(t[sel][0])
+            if EST_ERROR_ANGLE in frame.columns and "mode [-]" in frame.columns:
+                e = np.degrees(frame[EST_ERROR_ANGLE].to_numpy(float)[sel])
+                out["mean_estimation_error_deg"] = float(np.nanmean(e))
+                out["p95_estimation_error_deg"] = float(np.nanpercentile(e, 95))
+                out["estimation_summary_from_s"] = float(t[sel][0])
+    return out
 
 
 def non_finite_metrics(row: dict[str, Any]) -> list[str]:
@@ -130,6 +176,8 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
         row["mean_estimation_error_deg"] = s["mean_error_deg"]
         row["p95_estimation_error_deg"] = s["p95_error_deg"]
         row["estimation_summary_from_s"] = s["from_s"]
+    if raw.t_s.size:
+        row.update(mode_summary(sim, frame))
     row["incomplete_reason"] = raw.error
     bad = non_finite_metrics(row)
     if bad:

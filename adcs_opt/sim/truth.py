@@ -5,8 +5,9 @@ error, on-board reference errors (:func:`adcs_opt.obc.reference_errors`).
 it is kept out of the flight software so that the exported code never depends on the truth.
 Columns: ``est.error_angle [rad]``, ``est.dtheta_x [rad]`` (``q_true = dq(dtheta) (x) q_est``),
 ``est.bias_error_x [rad/s]``, ``det.error_angle [rad]``, ``obc.position_error [m]``,
-``obc.sun_angle_error [rad]``, ``obc.B_angle_error [rad]``, ``obc.B_magnitude_error [T]``, each group
-present when its block is.
+``obc.sun_angle_error [rad]``, ``obc.B_angle_error [rad]``, ``obc.B_magnitude_error [T]``, and with a
+guidance block ``pointing_error [rad]`` (:data:`POINTING_ERROR`: the rotation angle between the *true*
+body frame and the target frame), each group present when its block is.
 """
 
 from __future__ import annotations
@@ -25,12 +26,15 @@ TRUTH_SIGNALS_EST = (
     Signal("est.bias_error", 3, "rad/s"),
 )
 TRUTH_SIGNALS_DET = (Signal("det.error_angle", 1, "rad"),)
+TRUTH_SIGNALS_TARGET = (Signal("pointing_error", 1, "rad"),)
 TRUTH_SIGNALS_OBC = (
     Signal("obc.position_error", 1, "m"),
     Signal("obc.sun_angle_error", 1, "rad"),
     Signal("obc.B_angle_error", 1, "rad"),
     Signal("obc.B_magnitude_error", 1, "T"),
 )
+#: Column of the true pointing error against the guidance target.
+POINTING_ERROR = "pointing_error [rad]"
 #: Column of the estimation error angle (the headline figure of the summaries and plots).
 EST_ERROR_ANGLE = "est.error_angle [rad]"
 
@@ -55,6 +59,8 @@ def truth_signals(log_names: set[str]) -> tuple[Signal, ...]:
         sig += TRUTH_SIGNALS_DET
     if "obc.r_I" in log_names:
         sig += TRUTH_SIGNALS_OBC
+    if "guid.q_RI" in log_names:
+        sig += TRUTH_SIGNALS_TARGET
     return sig
 
 
@@ -84,5 +90,8 @@ def truth_function(log_signals, *, nx_plant: int, nxs: int, gyro_bias_state: sli
         refs = {"r_I": logs[offs["obc.r_I"]], "sun_I": logs[offs["obc.sun_I"]], "B_I": logs[offs["obc.B_I"]]}
         err = reference_errors(refs, r_I=e["r_I"], sun_I=e["sun_I"], B_I=e["B_I"])
         out += [err["position_error"], err["sun_angle_error"], err["B_angle_error"], err["B_magnitude_error"]]
+    if "guid.q_RI" in offs:
+        # The pointing error: the rotation angle between the true body frame and the target frame.
+        out.append(error_rotation_vector(q_true, logs[offs["guid.q_RI"]])[1])
     errors = ca.vertcat(*out) if out else ca.SX(0, 1)
     return ca.Function("adcs_truth", [x, env, xs, logs], [errors], ["x_plant", "env", "x_sensors", "logs"], ["errors"])

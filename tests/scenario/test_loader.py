@@ -18,7 +18,11 @@ from adcs_opt.scenario import ScenarioError, list_scenarios, load_scenario, pars
 
 @pytest.fixture(scope="module")
 def base_dict():
-    return tomllib.loads(scenario_text("orcasat"))
+    """The shipped ORCASat scenario without its mode manager and laws (the tests swap sensors and devices)."""
+    data = tomllib.loads(scenario_text("orcasat"))
+    for section in ("modes", "guidance", "control"):
+        data.pop(section, None)
+    return data
 
 
 def _with(base, table, key, value):
@@ -72,9 +76,9 @@ def test_shipped_scenario_is_listed_and_loads_with_table3_values_in_si():
     np.testing.assert_array_equal(init.omega_BI_B, [0.2, 0.2, 0.2])
     sim = s.simulation
     assert sim.epoch_utc == dt.datetime(2022, 1, 1, 19, 0, 0, tzinfo=dt.UTC)
-    assert (sim.step_s, sim.duration_s) == (0.1, 5554.0)  # 0.1 s RK4 step, one orbit
+    assert (sim.step_s, sim.duration_s) == (0.1, 16662.0)  # 0.1 s RK4 step, three orbits (detumble, then nominal)
     assert sim.substeps * sim.step_s == pytest.approx(sim.obc_period_s, rel=1e-12)
-    assert sim.n_ticks * sim.obc_period_s == pytest.approx(5554.0, rel=1e-12)
+    assert sim.n_ticks * sim.obc_period_s == pytest.approx(16662.0, rel=1e-12)
 
 
 def test_load_from_path_equals_load_by_name(tmp_path):

@@ -65,8 +65,8 @@ def test_igrf_span_read_from_the_coefficients():
 
 
 def test_a_run_crossing_the_end_of_the_igrf_span_names_the_epoch(base):
-    d = _set(base, "simulation.epoch_utc", "2029-12-31T23:00:00Z")  # + 5554 s crosses 2030-01-01
-    _raises(d, "simulation.epoch_utc", "ending 2030-01-01T00:32:34", "IGRF-14")
+    d = _set(base, "simulation.epoch_utc", "2029-12-31T23:00:00Z")  # + 16662 s crosses 2030-01-01
+    _raises(d, "simulation.epoch_utc", "ending 2030-01-01T03:37:42", "IGRF-14")
     assert parse_scenario(_set(d, "simulation.duration_s", 3600.0)).simulation.duration_s == 3600.0
     with pytest.raises(ScenarioError, match="scenario key '--duration'.*IGRF-14"):
         check_run_span(dt.datetime(2029, 12, 31, 23, tzinfo=dt.UTC), 3601.0, key="--duration")

@@ -84,8 +84,20 @@ def registered_counter():
     FSW_BUILDERS.remove(builder)
 
 
+def _orcasat_without_control():
+    """The shipped ORCASat scenario with no control law of its own (the test block commands the torquers)."""
+    import tomllib
+
+    from adcs_opt.scenario.loader import parse_scenario, scenario_text
+
+    data = tomllib.loads(scenario_text("orcasat"))
+    for table in ("control", "modes", "guidance"):
+        data.pop(table, None)
+    return parse_scenario(data, name="orcasat")
+
+
 def test_a_block_added_by_registration_runs_in_the_loop_with_explicit_command_timing(registered_counter):
-    sc = load_scenario("orcasat")
+    sc = _orcasat_without_control()
     sim = build_simulation(sc)
     assert "counter" in [b.name for b in sim.flight_software.blocks]
     raw = run(sim, duration_s=20.0)

@@ -50,6 +50,8 @@ DURATION_S = 20.0
 
 def _orcasat_with(table: dict | None) -> dict:
     data = tomllib.loads(scenario_text("orcasat"))
+    for section in ("modes", "guidance", "control"):  # open loop: these tests exercise the sensors and filter
+        data.pop(section, None)
     if table is not None:
         data["montecarlo"] = table
     return data
@@ -255,7 +257,13 @@ def test_the_dispersions_act_in_the_simulation(scenario):
     from adcs_opt.sim.results import make_result
     from adcs_opt.sim.setup import build_simulation
 
-    short = mc.with_duration(scenario, 5.0)
+    # Open loop (no control law): the sensor biases then change the sensor readings only.
+    short = mc.with_duration(
+        dataclasses.replace(
+            scenario, sections={k: v for k, v in scenario.sections.items() if k not in ("control", "modes", "guidance")}
+        ),
+        5.0,
+    )
     draws = {
         "initial_rate_deg_s": np.array([1.0, -2.0, 3.0]),
         "initial_attitude_deg": np.array([10.0, 0.0, 0.0]),

@@ -42,6 +42,9 @@ RATE0 = 0.01  # rad/s per axis
 
 def orcasat_data(*, duration_s=900.0, sensors=None, seed=1, estimation=None):
     data = tomllib.loads(scenario_text("orcasat"))
+    for section in ("modes", "guidance", "control"):  # open loop: these tests exercise the sensors and filter
+        data.pop(section, None)
+    data["actuators"]["wheels"]["bias_speed_rpm"] = 0.0  # an uncommanded wheel at rest (no spin-down torque)
     data["simulation"].update(duration_s=duration_s, step_s=0.1, obc_period_s=1.0, seed=seed)
     data["initial_state"]["omega_BI_B_rad_s"] = [RATE0] * 3
     data["sensors"] = copy.deepcopy(ORCASAT_SENSORS if sensors is None else sensors)

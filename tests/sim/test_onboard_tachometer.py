@@ -57,6 +57,8 @@ WHEELS = {
 
 def scenario_data(*, duration_s=600.0, sensors=None, estimation=None, rate=0.03):
     data = tomllib.loads(scenario_text("orcasat"))
+    for section in ("modes", "guidance", "control"):  # open loop: these tests exercise the sensors and filter
+        data.pop(section, None)
     data["simulation"].update(duration_s=duration_s, step_s=0.1, obc_period_s=1.0, seed=3)
     data["initial_state"]["omega_BI_B_rad_s"] = [rate] * 3
     data["sensors"] = copy.deepcopy(SENSORS if sensors is None else sensors)

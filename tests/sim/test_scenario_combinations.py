@@ -16,6 +16,8 @@ from adcs_opt.sim.results import make_result
 from adcs_opt.sim.setup import build_simulation
 
 BASE = tomllib.loads(scenario_text("orcasat"))
+for _table in ("modes", "guidance", "control"):  # open loop: each case adds the devices it exercises
+    BASE.pop(_table, None)
 GIMBAL_MOTOR = {
     "R_ohm": 5.0,
     "Kb_V_s_per_rad": 0.01,

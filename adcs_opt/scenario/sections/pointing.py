@@ -1,21 +1,38 @@
-"""The ``[guidance]`` and ``[control]`` tables: target attitude and control law of the flight software.
+"""The ``[guidance]``, ``[control]`` and ``[modes]`` tables: target, control laws and mode manager.
 
 ``[guidance]``
     ``mode`` = "none" | "inertial" | "nadir" ("none"). ``inertial`` holds ``target_q`` (a unit
     quaternion ``q_RI``, scalar last, ECI to target); ``nadir`` aligns the body with LVLH (o3
     nadir, o2 = -orbit normal) from the on-board orbit state.
 ``[control]``
-    ``law`` = "none" | "quaternion_feedback" ("none"): the quaternion feedback of seed eq. 78-81
-    (:class:`adcs_opt.fsw.control.QuaternionFeedback`), with ``natural_frequency_rad_s`` (0.05,
-    range (0, 10]) and ``damping_ratio`` (0.9, range (0, 10]); its torque goes to the wheel cluster
-    (minimum-norm distribution) or the CMG cluster (the ``[actuators.cmg]`` steering law).
+    ``law`` = "none" | "quaternion_feedback" | "magnetic_lqr" ("none"): the pointing law.
+    Quaternion feedback (seed eq. 78-81, :class:`adcs_opt.fsw.control.QuaternionFeedback`):
+    ``natural_frequency_rad_s`` (0.05, range (0, 10]), ``damping_ratio`` (0.9, range (0, 10]); its
+    torque goes to the wheel cluster or the CMG cluster (the ``[actuators.cmg]`` steering law).
     ``gains_file`` (optional): a gains file written by ``adcs-opt synth`` (path relative to the
     scenario file); its ``[gains]`` ``Kp_N_m`` and ``Kd_N_m_s`` (3 x 3) replace the gains of
     ``natural_frequency_rad_s`` / ``damping_ratio``.
+    Magnetic LQR (ORCASat's nominal law, :mod:`adcs_opt.synthesis.magnetic`), Bryson weights from
+    ``max_attitude_error_deg`` (5, (0, 90]), ``max_rate_error_deg_s`` (0.05, (0, 10]),
+    ``max_momentum_error_Nms`` (1e-4, (0, 1]) and ``max_wheel_torque_Nm`` (2e-4, (0, 1]) with the
+    magnetorquers' rated dipole.
+    ``detumble_law`` = "none" | "bdot" | "bdot_bang_bang" | "bdot_fast" | "omega_cross_b" ("none"):
+    the detumbling law (active in detumble mode; :mod:`adcs_opt.control.magnetic`), ``detumble_gain``
+    (default: the Avanzini-Giulietti gain for bdot_fast and omega_cross_b [N m s]; that gain over the
+    orbit-mean field squared for bdot [A m^2 s/T]; range (0, 1e6]), ``bang_bang_width_nT_s`` (100,
+    (0, 1e6]), ``torquer_off_s`` (0, [0, 60]: torquers off before each magnetometer sample).
+    ``desaturation_gain_per_s`` (0 = off, [0, 10]): wheel momentum dumping in nominal mode, to the
+    wheels' bias momentum.
+``[modes]``
+    the mode manager (:class:`adcs_opt.fsw.modes.ModeManager`): ``detumble_rate_deg_s`` (0.5,
+    (0, 100]), ``tumble_rate_deg_s`` (2.0, (0, 100], above the detumble rate), ``dwell_s`` (30,
+    [0, 1e5]), ``safe_on_failure`` (sensor names, []), ``failure_timeout_s`` (10, [0, 1e5]),
+    ``initial_mode`` ("detumble" | "acquisition" | "nominal" | "safe").
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +43,9 @@ from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.reader import TableReader
 
 GUIDANCE_MODES = ("none", "inertial", "nadir")
-CONTROL_LAWS = ("none", "quaternion_feedback")
+CONTROL_LAWS = ("none", "quaternion_feedback", "magnetic_lqr")
+DETUMBLE_LAWS = ("none", "bdot", "bdot_bang_bang", "bdot_fast", "omega_cross_b")
+_DEG = math.pi / 180.0
 
 
 @dataclass(frozen=True)
@@ -40,9 +59,28 @@ class ControlConfig:
     law: str = "none"
     natural_frequency_rad_s: float = 0.05
     damping_ratio: float = 0.9
+    max_attitude_error_rad: float = 5.0 * _DEG
+    max_rate_error_rad_s: float = 0.05 * _DEG
+    max_momentum_error_Nms: float = 1e-4
+    max_wheel_torque_Nm: float = 2e-4
+    detumble_law: str = "none"
+    detumble_gain: float | None = None
+    bang_bang_width_T_s: float = 100e-9
+    torquer_off_s: float = 0.0
+    desaturation_gain_per_s: float = 0.0
     gains_file: str | None = None  #: absolute path of the gains file, when given
     Kp: np.ndarray | None = None  #: (3, 3) [N m] from ``gains_file``
     Kd: np.ndarray | None = None  #: (3, 3) [N m s/rad] from ``gains_file``
+
+
+@dataclass(frozen=True)
+class ModesConfig:
+    detumble_rate_rad_s: float = 0.5 * _DEG
+    tumble_rate_rad_s: float = 2.0 * _DEG
+    dwell_s: float = 30.0
+    safe_on_failure: tuple[str, ...] = ()
+    failure_timeout_s: float = 10.0
+    initial_mode: str = "detumble"
 
 
 def parse_guidance(r: TableReader) -> GuidanceConfig:
@@ -72,12 +110,50 @@ def read_gains_file(key: str, path: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def parse_control(r: TableReader) -> ControlConfig:
-    law = r.string("law", "none", choices=CONTROL_LAWS)
-    wn = r.number("natural_frequency_rad_s", 0.05, gt=0, le=10.0)
-    zeta = r.number("damping_ratio", 0.9, gt=0, le=10.0)
+    d = ControlConfig()
     gains_file, Kp, Kd = None, None, None
     if r.has("gains_file"):
         gains_file = str(Path(r.string("gains_file")).resolve())
         Kp, Kd = read_gains_file(r.key("gains_file"), gains_file)
+    gain = r.number("detumble_gain", 0.0, ge=0, le=1e6) if r.has("detumble_gain") else None
+    if gain == 0.0:
+        raise ScenarioError(r.key("detumble_gain"), 0.0, "must be > 0 (omit the key for the default gain)")
+    cfg = ControlConfig(
+        law=r.string("law", "none", choices=CONTROL_LAWS),
+        natural_frequency_rad_s=r.number("natural_frequency_rad_s", d.natural_frequency_rad_s, gt=0, le=10.0),
+        damping_ratio=r.number("damping_ratio", d.damping_ratio, gt=0, le=10.0),
+        max_attitude_error_rad=r.number("max_attitude_error_deg", 5.0, gt=0, le=90.0) * _DEG,
+        max_rate_error_rad_s=r.number("max_rate_error_deg_s", 0.05, gt=0, le=10.0) * _DEG,
+        max_momentum_error_Nms=r.number("max_momentum_error_Nms", d.max_momentum_error_Nms, gt=0, le=1.0),
+        max_wheel_torque_Nm=r.number("max_wheel_torque_Nm", d.max_wheel_torque_Nm, gt=0, le=1.0),
+        detumble_law=r.string("detumble_law", "none", choices=DETUMBLE_LAWS),
+        detumble_gain=gain,
+        bang_bang_width_T_s=r.number("bang_bang_width_nT_s", 100.0, gt=0, le=1e6) * 1e-9,
+        torquer_off_s=r.number("torquer_off_s", 0.0, ge=0, le=60.0),
+        desaturation_gain_per_s=r.number("desaturation_gain_per_s", 0.0, ge=0, le=10.0),
+        gains_file=gains_file,
+        Kp=Kp,
+        Kd=Kd,
+    )
     r.finish()
-    return ControlConfig(law, wn, zeta, gains_file, Kp, Kd)
+    return cfg
+
+
+def parse_modes(r: TableReader) -> ModesConfig:
+    det = r.number("detumble_rate_deg_s", 0.5, gt=0, le=100.0)
+    tum = r.number("tumble_rate_deg_s", 2.0, gt=0, le=100.0)
+    if tum <= det:
+        raise ScenarioError(r.key("tumble_rate_deg_s"), tum, f"must be above modes.detumble_rate_deg_s = {det}")
+    names = r._get("safe_on_failure", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(r.key("safe_on_failure"), names, "expected a list of sensor names")
+    cfg = ModesConfig(
+        detumble_rate_rad_s=det * _DEG,
+        tumble_rate_rad_s=tum * _DEG,
+        dwell_s=r.number("dwell_s", 30.0, ge=0, le=1e5),
+        safe_on_failure=tuple(names),
+        failure_timeout_s=r.number("failure_timeout_s", 10.0, ge=0, le=1e5),
+        initial_mode=r.string("initial_mode", "detumble", choices=("detumble", "acquisition", "nominal", "safe")),
+    )
+    r.finish()
+    return cfg

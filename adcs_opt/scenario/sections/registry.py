@@ -22,7 +22,7 @@ from adcs_opt.scenario.sections.environment import (
 from adcs_opt.scenario.sections.estimation import parse_estimation
 from adcs_opt.scenario.sections.montecarlo import parse_montecarlo
 from adcs_opt.scenario.sections.obc import parse_obc
-from adcs_opt.scenario.sections.pointing import parse_control, parse_guidance
+from adcs_opt.scenario.sections.pointing import parse_control, parse_guidance, parse_modes
 from adcs_opt.scenario.sections.power import build_power_components, parse_power, power_loads
 from adcs_opt.scenario.sections.sensors import parse_sensors
 
@@ -37,6 +37,7 @@ SECTION_PARSERS: dict[str, Callable[[TableReader], Any]] = {
     "obc": parse_obc,
     "guidance": parse_guidance,
     "control": parse_control,
+    "modes": parse_modes,
     "power": parse_power,
     "montecarlo": parse_montecarlo,
 }

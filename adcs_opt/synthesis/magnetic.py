@@ -1,0 +1,259 @@
+"""Magnetic attitude control design: the orbit-averaged LQR for magnetorquers with (or without) a
+momentum-bias wheel, ORCASat's nominal law (seed sections 13, 15.1).
+
+The linearised error dynamics about nadir pointing are time-varying through the geomagnetic field
+only: the magnetorquers' input matrix ``B_m(t) = d x_dot / d m`` follows the field along the orbit,
+``x_dot = A x + B(t) u``. Following the averaging approach to the periodic LQR (Psiaki 2001,
+"Magnetic torquer attitude control via asymptotic periodic linear quadratic regulation", JGCD 24(2);
+Lovera & Astolfi 2004), the Riccati equation is solved for the orbit average of ``B(t) R^-1 B(t)^T``,
+
+    P = A_d^T P A_d - A_d^T P B (R + B^T P B)^-1 B^T P A_d + Q  with  B B^T -> G = < B_d(t) R^-1 B_d(t)^T >
+
+in discrete time at the on-board period ``T`` (zero-order hold: ``A_d = exp(A T)``,
+``B_d(t) = Gamma B(t)``, ``Gamma = int_0^T exp(A s) ds``; a continuous design would put poles beyond
+what a 10 Hz loop can hold), by python-control's ``dlqr`` on an equivalent constant input matrix
+``B_eq`` with ``B_eq R^-1 B_eq^T = G``. On board the gain uses the *measured* field (Psiaki's
+asymptotic form): ``u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x`` with ``B_d = Gamma B(B_meas)``.
+
+Everything is the CasADi linearisation of the scenario's plant Function itself (no second model):
+state ``x = [theta (3), omega_e (3), dh_w (wheels)]`` with ``theta = 2 vec(q_BO)`` the small-angle
+attitude error w.r.t. LVLH, ``omega_e = omega_BI_B - A_BO omega_OI_O`` and the wheels' momentum
+error; input ``u = [m_cmd (coils), tau_cmd (wheels)]``. Weights by Bryson's rule from the allowed
+attitude error, rate error and momentum error, and the actuator limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from adcs_opt import backend as bk
+from adcs_opt.errors import AdcsOptError
+from adcs_opt.models.attitude import quat_conj, quat_mul, quat_to_dcm, xi_matrix
+from adcs_opt.models.frames import lvlh_quat_OI
+
+
+class MagneticDesignError(AdcsOptError):
+    """The magnetic LQR cannot be designed for this scenario (names what is missing)."""
+
+
+@dataclass(frozen=True)
+class MagneticLQRDesign:
+    """Result of :func:`averaged_magnetic_lqr`.
+
+    Attributes
+    ----------
+    P : (n, n) Riccati solution of the averaged discrete problem.
+    R : (m, m) input weight.
+    A : (n, n) orbit-averaged state matrix; A_d = exp(A T); Gamma = int_0^T exp(A s) ds.
+    G : (n, n) averaged ``B_d R^-1 B_d^T``.
+    period_s : the on-board period T [s].
+    input_matrix : CasADi Function ``B_B [T] -> B(B_B)`` (n x m), the input matrix at a measured field.
+    closed_loop_eigenvalues : eigenvalues of the averaged discrete closed loop (inside the unit circle).
+    state_names, input_names : names of the state and input entries.
+    h_wheel0 : (N,) wheel momentum of the operating point [N m s] (absolute axial).
+    Q_diag, R_diag : the Bryson weights.
+    """
+
+    P: np.ndarray
+    R: np.ndarray
+    A: np.ndarray
+    A_d: np.ndarray
+    Gamma: np.ndarray
+    G: np.ndarray
+    period_s: float
+    input_matrix: ca.Function
+    closed_loop_eigenvalues: np.ndarray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    h_wheel0: np.ndarray
+    Q_diag: np.ndarray
+    R_diag: np.ndarray
+
+
+def _error_dynamics(plant, *, t, env, p, q_OI, w_OI_O, h0, slices):
+    """Symbolic ``(x_err, u, x_err_dot)`` of the nadir-pointing error dynamics at one orbit point."""
+    sx, su = plant.slices("state"), plant.slices("input")
+    nw = 0 if slices["wheels"] is None else sx[slices["wheels"]].stop - sx[slices["wheels"]].start
+    nc = su[slices["mtq"]].stop - su[slices["mtq"]].start
+    th, we, dh = ca.SX.sym("theta", 3), ca.SX.sym("omega_e", 3), ca.SX.sym("dh", nw)
+    um, uw = ca.SX.sym("m", nc), ca.SX.sym("tau_w", nw)
+    half = th / 2
+    dq = ca.vertcat(half, ca.sqrt(1 - ca.dot(half, half)))
+    A_BO = quat_to_dcm(dq)
+    q_BI = quat_mul(dq, q_OI)
+    w_BI = we + ca.mtimes(A_BO, w_OI_O)
+    x = ca.SX(np.asarray(plant.x0, float))
+    x[0:4], x[4:7] = q_BI, w_BI
+    if nw:
+        x[sx[slices["wheels"]]] = h0 + dh
+    u = ca.SX.zeros(plant.nu)
+    u[su[slices["mtq"]]] = um
+    if nw:
+        u[su[slices["wheels_cmd"]]] = uw
+    xd = plant.dynamics(t, x, u, env, p)
+    q_OI_dot = 0.5 * ca.mtimes(xi_matrix(q_OI), w_OI_O)
+    dq_dot = quat_mul(xd[0:4], quat_conj(q_OI)) + quat_mul(q_BI, quat_conj(q_OI_dot))
+    th_dot = 2 * dq_dot[0:3]
+    we_dot = xd[4:7] + ca.cross(we, ca.mtimes(A_BO, w_OI_O))
+    parts = [th_dot, we_dot] + ([xd[sx[slices["wheels"]]]] if nw else [])
+    return ca.vertcat(th, we, dh), ca.vertcat(um, uw), ca.vertcat(*parts), nc, nw
+
+
+def averaged_magnetic_lqr(
+    sim,
+    *,
+    max_attitude_error_rad: float,
+    max_rate_error_rad_s: float,
+    max_momentum_error_Nms: float,
+    max_dipole_Am2: float,
+    max_wheel_torque_Nm: float,
+    magnetorquers: str = "mtq",
+    wheels: str | None = "wheels",
+    samples: int = 36,
+) -> MagneticLQRDesign:
+    """The orbit-averaged magnetic LQR of a built simulation (:func:`adcs_opt.sim.setup.build_simulation`).
+
+    The plant is linearised at ``samples`` points of one orbit (environment from the simulation's
+    own orbit and environment models); weights by Bryson's rule: ``Q = diag(1/theta_max^2, ...)``,
+    ``R = diag(1/m_max^2, 1/tau_max^2)``. Raises :class:`MagneticDesignError` when the plant has no
+    magnetorquers or the averaged problem is not stabilisable.
+    """
+    import control
+
+    plant = sim.plant
+    su, sx = plant.slices("input"), plant.slices("state")
+    if f"{magnetorquers}.m_cmd" not in su:
+        raise MagneticDesignError(f"the magnetic LQR needs magnetorquers '{magnetorquers}' ([actuators.magnetorquers])")
+    has_wheels = wheels is not None and f"{wheels}.h_w" in sx
+    slices = {
+        "mtq": f"{magnetorquers}.m_cmd",
+        "wheels": f"{wheels}.h_w" if has_wheels else None,
+        "wheels_cmd": f"{wheels}.tau_cmd" if has_wheels else None,
+    }
+    for name, value in (
+        ("max_attitude_error_rad", max_attitude_error_rad),
+        ("max_rate_error_rad_s", max_rate_error_rad_s),
+        ("max_momentum_error_Nms", max_momentum_error_Nms),
+        ("max_dipole_Am2", max_dipole_Am2),
+        ("max_wheel_torque_Nm", max_wheel_torque_Nm),
+    ):
+        if not (np.isfinite(value) and value > 0):
+            raise MagneticDesignError(f"averaged_magnetic_lqr: {name} = {value!r}; must be finite and > 0")
+    r0, v0 = sim.orbit(np.array([0.0, 1.0]))
+    r0, v0 = r0[:, 0], v0[:, 0]
+    n_orbit = np.linalg.norm(np.cross(r0, v0)) / np.dot(r0, r0)
+    period = 2 * np.pi / n_orbit
+    ts = np.linspace(0.0, period, samples, endpoint=False)
+    r, v = sim.orbit(ts)
+    env = np.asarray(sim.environment(ts, r, v))
+    h0 = np.asarray(plant.x0[sx[slices["wheels"]]], float) if has_wheels else np.zeros(0)
+    w_OI_O = np.array([0.0, -n_orbit, 0.0])
+    T = float(sim.obc_period_s)
+    A_sum, B_list = None, []
+    R_diag = None
+    for k, t in enumerate(ts):
+        q_OI = np.asarray(lvlh_quat_OI(r[:, k], v[:, k]), float)
+        xe, u, xe_dot, nc, nw = _error_dynamics(
+            plant, t=t, env=env[:, k], p=plant.p0, q_OI=q_OI, w_OI_O=w_OI_O, h0=h0, slices=slices
+        )
+        jac = ca.Function("error_jacobians", [xe, u], [ca.jacobian(xe_dot, xe), ca.jacobian(xe_dot, u)])
+        A_k, B_k = (np.asarray(M) for M in jac(np.zeros(xe.numel()), np.zeros(u.numel())))
+        if R_diag is None:
+            R_diag = np.concatenate([np.full(nc, max_dipole_Am2**-2), np.full(nw, max_wheel_torque_Nm**-2)])
+        A_sum = A_k if A_sum is None else A_sum + A_k
+        B_list.append(B_k)
+    A = A_sum / samples
+    n = A.shape[0]
+    # Zero-order-hold discretisation: [A I; 0 0] exponential gives exp(A T) and Gamma.
+    from scipy.linalg import expm
+
+    M = expm(np.block([[A, np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]]) * T)
+    A_d, Gamma = M[:n, :n], M[:n, n:]
+    G = sum(Gamma @ B_k @ np.diag(1.0 / R_diag) @ B_k.T @ Gamma.T for B_k in B_list) / samples
+    G = 0.5 * (G + G.T)
+    lam, V = np.linalg.eigh(G)
+    keep = lam > 1e-12 * lam.max()
+    B_eq = V[:, keep] * np.sqrt(lam[keep])  # B_eq I^-1 B_eq^T = G
+    Q_diag = np.concatenate(
+        [
+            np.full(3, max_attitude_error_rad**-2),
+            np.full(3, max_rate_error_rad_s**-2),
+            np.full(nw, max_momentum_error_Nms**-2),
+        ]
+    )
+    try:
+        _, P, E = control.dlqr(A_d, B_eq, np.diag(Q_diag), np.eye(B_eq.shape[1]))
+    except Exception as exc:  # python-control raises on a non-stabilisable pair
+        raise MagneticDesignError(f"the averaged magnetic LQR has no stabilising solution: {exc}") from None
+    P = 0.5 * (np.asarray(P) + np.asarray(P).T)
+    # The input matrix at a measured body field B_B: the same linearisation with B_I = A_OI^T B_B.
+    B_B = ca.SX.sym("B_B", 3)
+    q_OI = np.asarray(lvlh_quat_OI(r[:, 0], v[:, 0]), float)
+    env_sym = ca.SX(env[:, 0])
+    from adcs_opt.models.context import ENV_SLICES
+
+    env_sym[ENV_SLICES["B_I"]] = ca.mtimes(np.asarray(quat_to_dcm(q_OI)).T, B_B)
+    xe, u, xe_dot, nc, nw = _error_dynamics(
+        plant, t=0.0, env=env_sym, p=plant.p0, q_OI=q_OI, w_OI_O=w_OI_O, h0=h0, slices=slices
+    )
+    Bu = ca.substitute(ca.jacobian(xe_dot, u), ca.vertcat(xe, u), ca.DM.zeros(xe.numel() + u.numel()))
+    input_matrix = ca.Function("magnetic_lqr_input_matrix", [B_B], [Bu])
+    names_x = ("theta_x", "theta_y", "theta_z", "omega_e_x", "omega_e_y", "omega_e_z") + tuple(
+        f"dh_w_{i}" for i in range(nw)
+    )
+    names_u = tuple(f"m_cmd_{i}" for i in range(nc)) + tuple(f"tau_w_{i}" for i in range(nw))
+    return MagneticLQRDesign(
+        P=P,
+        R=np.diag(R_diag),
+        A=A,
+        A_d=A_d,
+        Gamma=Gamma,
+        G=G,
+        period_s=T,
+        input_matrix=input_matrix,
+        closed_loop_eigenvalues=np.asarray(E),
+        state_names=names_x,
+        input_names=names_u,
+        h_wheel0=h0,
+        Q_diag=Q_diag,
+        R_diag=R_diag,
+    )
+
+
+def lqr_command(design: MagneticLQRDesign, x_err, B_B):
+    """``u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x`` with ``B_d = Gamma B(B_B)`` (numpy or CasADi): the
+    on-board form of the averaged discrete LQR at the measured body field ``B_B`` [T]."""
+    Bu = design.input_matrix(B_B)
+    if not bk.is_symbolic(x_err, B_B):
+        Bu = np.asarray(Bu)
+    Bd = bk.matmul(design.Gamma, Bu)
+    PB = bk.matmul(design.P, Bd)
+    H = design.R + bk.matmul(bk.transpose(Bd), PB)
+    rhs = bk.matmul(bk.transpose(PB), bk.matmul(design.A_d, x_err))
+    return -bk.solve(H, rhs)
+
+
+def scenario_design_context(scenario, components):
+    """What :func:`averaged_magnetic_lqr` needs of a scenario being resolved: its plant (built from
+    ``components``, at rest: the operating point's wheel momentum is the bias), orbit, environment and
+    on-board period."""
+    from types import SimpleNamespace
+
+    from adcs_opt.models.plant import build_plant
+    from adcs_opt.sim.setup import OrbitSource, initial_q_BI, scenario_environment
+
+    sim_cfg = scenario.simulation
+    orbit = OrbitSource(scenario.orbit, epoch_utc=sim_cfg.epoch_utc)
+    r0, v0 = orbit.initial_state()
+    plant = build_plant(
+        list(components),
+        J_B=scenario.spacecraft.inertia_B,
+        q0_BI=initial_q_BI(scenario, r0, v0),
+        omega0_BI_B=np.zeros(3),
+    )
+    return SimpleNamespace(
+        plant=plant, orbit=orbit, environment=scenario_environment(scenario), obc_period_s=sim_cfg.obc_period_s
+    )
