@@ -1,5 +1,6 @@
 """A run does not import what it does not use: no matplotlib without plots, no python-control when
-nothing is synthesised (the shipped ORCASat scenario has no CMG gimbal loop to design)."""
+nothing is synthesised (the shipped reaction-wheel slew: its gains come from wn and zeta; ORCASat
+synthesises its magnetic LQR at load, which needs python-control)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ def test_simulate_without_plots_imports_neither_matplotlib_nor_control(tmp_path)
     code = (
         "import sys\n"
         "from adcs_opt.cli import main\n"
-        f"rc = main(['simulate', 'orcasat', '--duration', '2', '--no-plots', '--quiet', '--out', r'{tmp_path}'])\n"
+        f"rc = main(['simulate', 'rw_pyramid_slew', '--duration', '2', '--no-plots', '--quiet', '--out', r'{tmp_path}'])\n"
         "print(rc, [m for m in ('matplotlib', 'control', 'cvxpy', 'distributed') if m in sys.modules])\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

@@ -9,10 +9,11 @@ Wie, Weiss & Arapostathis 1989)::
 with ``Kp = 2 wn^2 J`` and ``Kd = 2 zeta wn J``: about the target, ``theta ~ 2 q_e,1:3`` and each axis
 is the second-order system ``theta'' + 2 zeta wn theta' + wn^2 theta = 0``. Stability (stated
 condition, Wie, Weiss & Arapostathis 1989, Theorem 1): for a fixed target, with ``Kp = k J``
-(``k = 2 wn^2 > 0``) and ``Kd`` positive definite (``zeta > 0``), the Lyapunov function
-``V = omega^T J omega / (2 k) + (1 - q_e4)^2 + |q_e,1:3|^2`` (seed eq. 78) has
-``V_dot = -omega^T Kd omega / k <= 0``, so the closed loop is globally asymptotically stable about
-``q_e = +-[0, 0, 0, 1]``. The ``sgn(q_e4)`` factor takes the shorter of the two rotations. The gyroscopic term
+(``k = 2 wn^2 > 0``) and ``Kd = c J`` (``c = 2 zeta wn > 0``), the closed loop is
+``omega_dot = -k e - c omega`` and the Lyapunov function (seed eq. 78)
+``V = omega^T omega / (2 k) + (1 - q_e4)^2 + |q_e,1:3|^2 = omega^T omega / (2 k) + 2 (1 - |q_e4|)`` has
+``V_dot = -(c / k) |omega|^2 <= 0`` (``d/dt 2 (1 - q_e4) = q_e,1:3 . omega``), so the closed loop is
+globally asymptotically stable about ``q_e = +-[0, 0, 0, 1]``. The ``sgn(q_e4)`` factor takes the shorter of the two rotations. The gyroscopic term
 uses the stored momentum ``att.h_B`` when the estimator publishes it (else ``h_B = 0``).
 
 Publishes ``ctrl.tau_B`` [N m]; logs ``ctrl.tau_B`` and ``ctrl.pointing_error`` [rad] (the rotation

@@ -58,7 +58,8 @@ NOMINAL_SETTLE_S = 1800.0
 def mode_summary(sim: Simulation, frame: pd.DataFrame) -> dict[str, Any]:
     """Mode and pointing figures: ``detumble_time_s`` (the first time from which the true rate stays
     below the mode manager's detumble threshold), ``nominal_from_s`` (the first tick in nominal mode),
-    and over nominal mode from ``NOMINAL_SETTLE_S`` after that switch: ``mean_pointing_error_deg`` and
+    and over nominal mode from ``NOMINAL_SETTLE_S`` after that switch (half the remaining time of a
+    shorter run): ``mean_pointing_error_deg`` and
     ``p95_pointing_error_deg`` (true body vs target frame) and ``mean_estimation_error_deg``. Without a
     mode manager the pointing statistics cover the whole run after the settle window. A figure whose
     event does not happen in the run (nominal mode never reached, the rate never settling) is absent."""
@@ -83,7 +84,9 @@ def mode_summary(sim: Simulation, frame: pd.DataFrame) -> dict[str, Any]:
             elif last[-1] + 1 < t.size:
                 out["detumble_time_s"] = float(t[last[-1] + 1])
     if POINTING_ERROR in frame.columns:
-        sel = nominal & (t >= start + NOMINAL_SETTLE_S)
+        # Settle window: NOMINAL_SETTLE_S, or half of what remains of a shorter run.
+        settle = min(NOMINAL_SETTLE_S, 0.5 * (t[-1] - start))
+        sel = nominal & (t >= start + settle)
         if sel.any():
             err = np.degrees(frame[POINTING_ERROR].to_numpy(float)[sel])
             out["mean_pointing_error_deg"] = float(np.nanmean(err))

@@ -19,8 +19,8 @@
     ``detumble_law`` = "none" | "bdot" | "bdot_bang_bang" | "bdot_fast" | "omega_cross_b" ("none"):
     the detumbling law (active in detumble mode; :mod:`adcs_opt.control.magnetic`), ``detumble_gain``
     (default: the Avanzini-Giulietti gain for bdot_fast and omega_cross_b [N m s]; that gain over the
-    orbit-mean field squared for bdot [A m^2 s/T]; range (0, 1e6]), ``bang_bang_width_nT_s`` (100,
-    (0, 1e6]), ``torquer_off_s`` (0, [0, 60]: torquers off before each magnetometer sample).
+    orbit-mean field squared for bdot [A m^2 s/T]; range (0, 1e6]), ``bang_bang_width_nT_s`` (3000, (0, 1e6]: below it the sign is linear, which keeps the
+    field's own orbital rotation, ~0.1 uT/s, from driving the torquers at full dipole), ``torquer_off_s`` (0, [0, 60]: torquers off before each magnetometer sample).
     ``desaturation_gain_per_s`` (0 = off, [0, 10]): wheel momentum dumping in nominal mode, to the
     wheels' bias momentum.
 ``[modes]``
@@ -65,7 +65,7 @@ class ControlConfig:
     max_wheel_torque_Nm: float = 2e-4
     detumble_law: str = "none"
     detumble_gain: float | None = None
-    bang_bang_width_T_s: float = 100e-9
+    bang_bang_width_T_s: float = 3000e-9
     torquer_off_s: float = 0.0
     desaturation_gain_per_s: float = 0.0
     gains_file: str | None = None  #: absolute path of the gains file, when given
@@ -128,7 +128,7 @@ def parse_control(r: TableReader) -> ControlConfig:
         max_wheel_torque_Nm=r.number("max_wheel_torque_Nm", d.max_wheel_torque_Nm, gt=0, le=1.0),
         detumble_law=r.string("detumble_law", "none", choices=DETUMBLE_LAWS),
         detumble_gain=gain,
-        bang_bang_width_T_s=r.number("bang_bang_width_nT_s", 100.0, gt=0, le=1e6) * 1e-9,
+        bang_bang_width_T_s=r.number("bang_bang_width_nT_s", 3000.0, gt=0, le=1e6) * 1e-9,
         torquer_off_s=r.number("torquer_off_s", 0.0, ge=0, le=60.0),
         desaturation_gain_per_s=r.number("desaturation_gain_per_s", 0.0, ge=0, le=10.0),
         gains_file=gains_file,
