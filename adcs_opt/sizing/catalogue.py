@@ -1,7 +1,11 @@
-"""Actuator catalogue: rows of ``adcs_opt/data/components.csv`` as frozen dataclasses.
+"""Component catalogue: rows of ``adcs_opt/data/components.csv`` as frozen dataclasses.
 
+Actuators (wheels, magnetorquers) and sensors (sun, nadir, magnetometer, gyro) share one table.
 Empty cells (values not found in a public datasheet) load as None; :func:`wheel_motor` refuses a
-part whose momentum, torque or speed is missing, naming the field.
+part whose momentum, torque or speed is missing, naming the field. The ``estimated`` column names
+the fields of a row that are estimates rather than datasheet values (the method is in ``source``);
+a sensor's noise figure ``sigma`` is in the unit of the scenario key ``sigma_key`` that it fills
+(``sigma_deg``, ``sigma_nT``, ``arw_deg_sqrt_h``, ...).
 """
 
 from __future__ import annotations
@@ -38,10 +42,26 @@ class ActuatorPart:
     dimensions_m: tuple[float | None, float | None, float | None]
     m_max_Am2: float | None
     source: str
+    #: electrical power of a sensor [W] (actuators: ``idle_power_W`` / ``peak_power_W``)
+    power_W: float | None = None
+    #: a sensor's noise figure, in the unit of the scenario key ``sigma_key``
+    sigma: float | None = None
+    sigma_key: str | None = None
+    #: names of the fields that are estimates, not datasheet values (the method is in ``source``)
+    estimated: tuple[str, ...] = ()
+
+    @property
+    def is_estimated(self) -> bool:
+        """True if any value of the row is an estimate."""
+        return bool(self.estimated)
 
 
 def _opt(v) -> float | None:
     return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+
+def _text(v) -> str | None:
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) or str(v) == "" else str(v)
 
 
 @lru_cache(maxsize=4)
@@ -65,6 +85,10 @@ def load_catalogue(path: str | None = None) -> dict[str, ActuatorPart]:
             ),
             m_max_Am2=_opt(r["m_max_Am2"]),
             source=r["source"],
+            power_W=_opt(r.get("power_W")),
+            sigma=_opt(r.get("sigma")),
+            sigma_key=_text(r.get("sigma_key")),
+            estimated=tuple((_text(r.get("estimated")) or "").split()),
         )
     return out
 
@@ -73,7 +97,7 @@ def get_part(name: str) -> ActuatorPart:
     """The catalogue row ``name``."""
     cat = load_catalogue()
     if name not in cat:
-        raise CatalogueError(f"actuator part {name!r} is not in the catalogue; known parts: {sorted(cat)}")
+        raise CatalogueError(f"part {name!r} is not in the catalogue; known parts: {sorted(cat)}")
     return cat[name]
 
 

@@ -14,6 +14,21 @@ def test_cubewheel_small_datasheet_values():
 
 def test_missing_values_and_unknown_parts():
     with pytest.raises(CatalogueError, match="h_max_Nms"):
-        wheel_motor("rw210")
+        wheel_motor("cubesense_sun")  # a sensor row: no momentum capacity
     with pytest.raises(CatalogueError, match="not in the catalogue"):
         get_part("rw999")
+
+
+def test_rw210_estimated_row_names_its_method():
+    p = get_part("rw210")
+    assert p.mass_kg == 0.021  # seed Table 5
+    assert p.is_estimated and "h_max_Nms" in p.estimated and "mass_kg" not in p.estimated
+    assert "ESTIMATED" in p.source and "r^(5/3)" in p.source
+    assert wheel_motor("rw210").h_max == pytest.approx(p.h_max_Nms)
+
+
+def test_sensor_rows_carry_mass_power_and_noise():
+    sun, nadir = get_part("cubesense_sun"), get_part("cubesense_nadir")
+    assert sun.mass_kg == nadir.mass_kg == 0.030  # seed Table 4 (-30 g) and section 18 (same mass)
+    assert sun.sigma_key == "sigma_deg" and sun.sigma > 0 and sun.power_W > 0
+    assert get_part("cubespace_magnetometer").sigma_key == "sigma_nT"
