@@ -120,6 +120,22 @@ class MagneticLQR(FswBlock):
             Signal("tau_w", max(self.n_wheels, 1), "N m"),
             Signal("pointing_error", 1, "rad"),
         )
+        n_u, n_x = design.R.shape[0], design.P.shape[0]
+        self._gain_shape = (n_u, n_x)
+        # The gain depends on the measured field only, which changes at magnetometer samples: it is
+        # computed on the ticks that bring a fresh sample and held in the state on the quiet ticks.
+        self.states = (Signal("gain", n_u * n_x, "-"),)
+
+    def gain(self, B_B):
+        """``K(B_B) = (R + B_d^T P B_d)^-1 B_d^T P A_d`` with ``B_d = Gamma B(B_B)`` (u = -K x)."""
+        d = self.design
+        Bu = d.input_matrix(B_B)
+        if not bk.is_symbolic(B_B):
+            Bu = np.asarray(Bu)
+        Bd = bk.matmul(d.Gamma, Bu)
+        PB = bk.matmul(d.P, Bd)
+        H = d.R + bk.matmul(bk.transpose(Bd), PB)
+        return bk.solve(H, bk.matmul(bk.transpose(PB), d.A_d))
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         q = ctx.get("att.q_BI", reader=self.name)
@@ -134,10 +150,14 @@ class MagneticLQR(FswBlock):
             h_w = self.J_rotor * (speed + bk.matmul(self.G_B.T, w))
             parts.append(h_w - self.design.h_wheel0)
         x_err = bk.concat(*parts)
-        from adcs_opt.synthesis.magnetic import lqr_command
-
-        B = ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name)
-        u = lqr_command(self.design, x_err, B)
+        n_u, n_x = self._gain_shape
+        if ctx.quiet:
+            K_vec = x
+        else:
+            K = self.gain(ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name))
+            K_vec = bk.vec(*[K[i, j] for j in range(n_x) for i in range(n_u)])
+        K = bk.mat([[K_vec[j * n_u + i] for j in range(n_x)] for i in range(n_u)])
+        u = -bk.matmul(K, x_err)
         gate = ctx.get("att.valid", reader=self.name)
         if ctx.has("mode.nominal"):
             gate = gate * ctx.get("mode.nominal")
@@ -146,4 +166,6 @@ class MagneticLQR(FswBlock):
         pub = {"ctrl.m_B.lqr": bk.matmul(self.coil_axes_B, m_cmd)}
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
-        return BlockStep(publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error_angle(q_e)})
+        return BlockStep(
+            x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error_angle(q_e)}
+        )

@@ -50,7 +50,7 @@ class EnvironmentKnots:
         environment: Callable,
         *,
         step_s: float,
-        segment_s: float = 600.0,
+        segment_s: float = 3000.0,
     ):
         self.orbit, self.environment = orbit, environment
         self.step_s = float(step_s)

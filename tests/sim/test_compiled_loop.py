@@ -148,6 +148,8 @@ def test_quiet_tick_switch_equals_the_full_chain():
     assert quiet.n_instructions() < 0.5 * full.n_instructions()  # the updates drop out of the quiet tick
     state_cols = columns_of(fsw.state_signals)
     log_cols = fsw.log_columns
+    # The on-board references are held between samples; the LQR's gain (a function of the held field)
+    # is computed on fresh ticks: its state equals the full chain's, which recomputes the same value.
     held_x = np.array([c.startswith(("obc.held_sun_I", "obc.held_B_I")) for c in state_cols])
     held_log = np.array([c.startswith(("obc.sun_I", "obc.B_I")) for c in log_cols])
     rng = np.random.default_rng(0)
@@ -158,9 +160,14 @@ def test_quiet_tick_switch_equals_the_full_chain():
     xs = np.concatenate([lay.sensor.initial_state(rng) for lay in sim.sensors])
     env = environment_source(sim)(np.arange(31) * sim.obc_period_s)
     last_fresh_logs = None
+    y = None
     for k in range(30):
         t = k * sim.obc_period_s
-        xs, y = loop.sensors(t, sim.plant.x0, env[:, k], sim.plant.p0, xs, rng.standard_normal(loop.nn_s))
+        xs_new, y_new = loop.sensors(t, sim.plant.x0, env[:, k], sim.plant.p0, xs, rng.standard_normal(loop.nn_s))
+        xs_new, y_new = np.asarray(xs_new, float).ravel(), np.asarray(y_new, float).ravel()
+        due = loop.schedule.due(k)  # sensors hold their outputs between samples, as in the loop
+        y = y_new if y is None else np.where(due[loop.schedule.y_owner], y_new, y)
+        xs = np.where(due[loop.schedule.x_owner], xs_new, xs)
         xa, ua, la = (np.asarray(o).ravel() for o in switched(t, x_a, y))
         xb, ub, lb = (np.asarray(o).ravel() for o in full(t, x_b, y))
         np.testing.assert_allclose(xa[~held_x], xb[~held_x], rtol=1e-14, atol=1e-15)
