@@ -12,7 +12,8 @@ def test_simulate_without_plots_imports_neither_matplotlib_nor_control(tmp_path)
     code = (
         "import sys\n"
         "from adcs_opt.cli import main\n"
-        f"rc = main(['simulate', 'rw_pyramid_slew', '--duration', '2', '--no-plots', '--quiet', '--out', r'{tmp_path}'])\n"
+        "rc = main(['simulate', 'rw_pyramid_slew', '--duration', '2', '--no-plots', '--quiet', "
+        f"'--out', r'{tmp_path}'])\n"
         "print(rc, [m for m in ('matplotlib', 'control', 'cvxpy', 'distributed') if m in sys.modules])\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

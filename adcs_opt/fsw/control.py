@@ -14,7 +14,8 @@ condition, Wie, Weiss & Arapostathis 1989, Theorem 1): for a fixed target, with 
 ``V = omega^T omega / (2 k) + (1 - q_e4)^2 + |q_e,1:3|^2 = omega^T omega / (2 k) + 2 (1 - |q_e4|)`` has
 ``V_dot = -(c / k) |omega|^2 <= 0`` (``d/dt 2 (1 - q_e4) = q_e,1:3 . omega``), so the closed loop is
 globally asymptotically stable about ``q_e = +-[0, 0, 0, 1]``. The ``sgn(q_e4)`` factor takes the
-shorter of the two rotations. The gyroscopic term uses the stored momentum ``att.h_B`` when the estimator publishes it (else ``h_B = 0``).
+shorter of the two rotations. The gyroscopic term uses the stored momentum ``att.h_B`` when the
+estimator publishes it (else ``h_B = 0``).
 
 Publishes ``ctrl.tau_B`` [N m]; logs ``ctrl.tau_B`` and ``ctrl.pointing_error`` [rad] (the rotation
 angle between the estimated body frame and the target frame).

@@ -19,8 +19,10 @@
     ``detumble_law`` = "none" | "bdot" | "bdot_bang_bang" | "bdot_fast" | "omega_cross_b" ("none"):
     the detumbling law (active in detumble mode; :mod:`adcs_opt.control.magnetic`), ``detumble_gain``
     (default: the Avanzini-Giulietti gain for bdot_fast and omega_cross_b [N m s]; that gain over the
-    orbit-mean field squared for bdot [A m^2 s/T]; range (0, 1e6]), ``bang_bang_width_nT_s`` (3000, (0, 1e6]: below it the sign is linear, which keeps the
-    field's own orbital rotation, ~0.1 uT/s, from driving the torquers at full dipole), ``torquer_off_s`` (0, [0, 60]: torquers off before each magnetometer sample).
+    orbit-mean field squared for bdot [A m^2 s/T]; range (0, 1e6]), ``bang_bang_width_nT_s`` (3000,
+    (0, 1e6]: below it the sign is linear, which keeps the field's own orbital rotation, ~0.1 uT/s,
+    from driving the torquers at full dipole), ``torquer_off_s`` (0, [0, 60]: torquers off before
+    each magnetometer sample).
     ``desaturation_gain_per_s`` (0 = off, [0, 10]): wheel momentum dumping in nominal mode, to the
     wheels' bias momentum.
 ``[modes]``
