@@ -24,6 +24,11 @@ Design:
   ``t = 0`` to the last logged tick at or before the end time.
 * A diverging state stops the run but keeps every row before it: the result carries the error.
   ``real_time_factor`` uses the loop's wall time; building and compiling are reported apart.
+* Bounded memory: ``on_rows(t_s, rows)`` receives each chunk's rows as they are computed (the command
+  line streams them to Parquet, :class:`adcs_opt.sim.results.StreamingOutput`) and ``keep_rows=False``
+  keeps none of them, so a run holds one chunk whatever its duration. ``should_stop()`` is asked at
+  every chunk boundary; a reason it returns ends the run there (``RawResult.stopped``), keeping every
+  row computed so far.
 """
 
 from __future__ import annotations
@@ -110,10 +115,27 @@ class RawResult:
     t_s: np.ndarray
     rows: np.ndarray  #: (n_rows, len(columns))
     columns: list[str]
-    wall_time_s: float  #: the loop (environment, native calls, noise, logs)
+    wall_time_s: float  #: the loop (environment, native calls, noise, logs; not ``on_rows``)
     build_time_s: float = 0.0  #: Functions built and compiled (cache hits are fast)
     error: str | None = None
     engine: str = "compiled"
+    #: rows computed (``rows`` holds them all, or none with ``run(..., keep_rows=False)``); None: ``len(rows)``
+    n_rows: int | None = None
+    row_period_s: float = 0.0  #: time between logged rows [s]
+    #: why the run ended early on request (``should_stop``, e.g. an interrupt); None when it was not asked to
+    stopped: str | None = None
+    output_time_s: float = 0.0  #: time spent in ``on_rows`` (writing the rows), not in ``wall_time_s``
+
+    def __post_init__(self) -> None:
+        if self.n_rows is None:
+            self.n_rows = int(np.shape(self.rows)[0])
+
+    @property
+    def simulated_s(self) -> float:
+        """Time of the last logged row [s] (0 without rows)."""
+        if np.size(self.t_s):
+            return float(self.t_s[-1])
+        return max(0, self.n_rows - 1) * self.row_period_s
 
 
 def _chunk_rows(n_rows_total: int, rows_per_chunk: int) -> int:
@@ -125,9 +147,27 @@ def _chunk_rows(n_rows_total: int, rows_per_chunk: int) -> int:
 
 
 def run(
-    sim: Simulation, *, progress: bool = False, duration_s: float | None = None, engine: str | None = None
+    sim: Simulation,
+    *,
+    progress: bool = False,
+    duration_s: float | None = None,
+    engine: str | None = None,
+    on_rows: Callable[[np.ndarray, np.ndarray], None] | None = None,
+    keep_rows: bool = True,
+    should_stop: Callable[[], str | bool | None] | None = None,
 ) -> RawResult:
-    """Integrate the closed loop over the scenario duration (or ``duration_s``)."""
+    """Integrate the closed loop over the scenario duration (or ``duration_s``).
+
+    Parameters
+    ----------
+    on_rows : called with ``(t_s, rows)`` of every chunk as it is computed (``rows`` is
+        ``(n, len(columns))``, absent estimates already NaN), in time order; the rows before a
+        divergence come in a last, shorter block.
+    keep_rows : False: ``RawResult.rows`` and ``t_s`` stay empty (``n_rows`` counts the rows), so the
+        memory of a run does not grow with its duration (pass ``on_rows`` to keep them elsewhere).
+    should_stop : asked before every chunk; a truthy return (a reason, e.g. ``"interrupted (SIGINT)"``)
+        ends the run there with every row computed so far, and becomes ``RawResult.stopped``.
+    """
     engine = sim.engine if engine is None else engine
     engine = "reference" if sim.flight_software_library is not None else engine
     if engine not in ENGINES:
@@ -156,11 +196,32 @@ def run(
     build_time = time.perf_counter() - t_build
 
     wall0 = time.perf_counter()
-    out = np.full((n_rows_total, loop.row_size), np.nan)
-    n_done, error = 0, None
+    # Untouched pages of np.empty take no memory: a run stopped early holds only what it computed.
+    out = np.empty((n_rows_total if keep_rows else 0, loop.row_size))
+    columns = list(loop.columns)
+    row_period = log_every * T
+    n_done, error, stopped = 0, None, None
+    output_time = 0.0
+
+    def emit(r0: int, block: np.ndarray) -> None:
+        nonlocal output_time
+        block = np.array(block, dtype=float)  # a copy: the native buffer is reused by the next chunk
+        _mask_absent_estimates(block, columns)
+        if on_rows is not None:
+            t_out = time.perf_counter()
+            on_rows((r0 + np.arange(block.shape[0])) * row_period, block)
+            output_time += time.perf_counter() - t_out
+        if keep_rows:
+            out[r0 : r0 + block.shape[0]] = block
+
     bar = _progress_bar(n_ticks, progress)
     try:
         for r0 in range(0, n_rows_total, rows_chunk):
+            if should_stop is not None:
+                reason = should_stop()
+                if reason:
+                    stopped = reason if isinstance(reason, str) else "stop requested"
+                    break
             k0 = r0 * log_every
             t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
             env = env_source(t_grid)
@@ -181,10 +242,11 @@ def run(
             bad = ~np.all(np.isfinite(x_rows), axis=1)
             if bad.any():
                 first = int(np.argmax(bad))
-                out[r0 : r0 + first] = rows[:first]
+                if first:
+                    emit(r0, rows[:first])
                 n_done = r0 + first
                 raise SimulationDiverged(f"plant state became non-finite by t = {(r0 + first) * log_every * T:.3f} s")
-            out[r0 : r0 + n_new] = rows[:n_new]
+            emit(r0, rows[:n_new])
             n_done = r0 + n_new
             acc = np.asarray(acc_next, float)
             if not np.all(np.isfinite(acc[1 : 1 + loop.nx])) and n_done < n_rows_total:
@@ -194,17 +256,21 @@ def run(
         error = f"{type(exc).__name__}: {exc}"
     finally:
         bar.close()
-    wall = time.perf_counter() - wall0
+    wall = time.perf_counter() - wall0 - output_time
     rows = out[:n_done]
-    _mask_absent_estimates(rows, loop.columns)
+    t_s = np.arange(n_done) * row_period if keep_rows else np.empty(0)
     return RawResult(
-        t_s=np.arange(n_done) * log_every * T,
+        t_s=t_s,
         rows=rows,
-        columns=list(loop.columns),
+        columns=columns,
         wall_time_s=wall,
         build_time_s=build_time,
         error=error,
         engine=engine,
+        n_rows=n_done,
+        row_period_s=row_period,
+        stopped=stopped,
+        output_time_s=output_time,
     )
 
 
