@@ -1,9 +1,11 @@
-"""Static attitude determination block (seed 9.1): TRIAD, q-method, QUEST or FOAM from sun + field.
+"""Static attitude determination block (seed 9.1): TRIAD, q-method, QUEST or FOAM from two directions.
 
-The sun direction comes from the fine sun sensor when it has the sun, else from the coarse
-photodiodes (seed 15: "aided by 10 photodiodes"); the field from the magnetometer. The pair is
-valid when both sensors have a fresh valid sample and the two directions are at least
-:data:`MIN_PAIR_ANGLE_RAD` apart (TRIAD's second axis is undefined for parallel vectors).
+The first direction is the sun, from the fine sun sensor when it has the sun, else from the coarse
+photodiodes (seed 15: "aided by 10 photodiodes"), or the nadir from an Earth sensor (``nadir_B``
+against the on-board ``ref.nadir_I``; seed 17.1's nadir + magnetometer architecture): any
+:class:`DirectionSource`, the first valid one in order of preference. The second is the field from
+the magnetometer. The pair is valid when both have a fresh valid sample and the two directions are
+at least :data:`MIN_PAIR_ANGLE_RAD` apart (TRIAD's second axis is undefined for parallel vectors).
 Publishes ``det.q_BI`` and ``det.valid``; logs the same.
 """
 
@@ -36,20 +38,39 @@ METHODS = ("triad", *WAHBA_SOLVERS)
 
 
 @dataclass(frozen=True)
-class SunSource:
-    """A sun sensor feeding the determination: its name and the direction 1-sigma assumed [rad]."""
+class DirectionSource:
+    """A direction sensor feeding the determination.
+
+    Attributes
+    ----------
+    sensor : the sensor's name.
+    sigma_rad : the direction's 1-sigma assumed [rad] (Wahba weights).
+    output : its body-frame unit-vector output (``meas.<sensor>.<output>``).
+    reference : the on-board inertial reference of that direction (``ref.<reference>``).
+    """
 
     sensor: str
     sigma_rad: float
+    output: str = "sun_B"
+    reference: str = "sun_I"
+
+
+#: A sun sensor as a direction source (``sun_B`` against ``ref.sun_I``).
+SunSource = DirectionSource
+
+
+def nadir_source(sensor: str, sigma_rad: float) -> DirectionSource:
+    """An Earth sensor as a direction source: ``nadir_B`` against ``ref.nadir_I``."""
+    return DirectionSource(sensor, sigma_rad, output="nadir_B", reference="nadir_I")
 
 
 class StaticDetermination(FswBlock):
-    """Attitude from one sun / magnetic-field pair at each tick.
+    """Attitude from one direction (sun or nadir) / magnetic-field pair at each tick.
 
     Parameters
     ----------
     method : ``"triad" | "q_method" | "quest" | "foam"``.
-    sun_sources : sun sensors in order of preference (fine first).
+    sources : direction sensors (sun, nadir) in order of preference (fine sun first).
     magnetometer : name of the magnetometer.
     magnetometer_sigma : ``B_I -> angular 1-sigma [rad]`` of the field direction (Wahba weights).
     """
@@ -58,31 +79,34 @@ class StaticDetermination(FswBlock):
     stage = "determination"
     logs = (Signal("q_BI", 4, "-", ("1", "2", "3", "4")), Signal("valid", 1, "-"))
 
-    def __init__(self, method: str, *, sun_sources: tuple[SunSource, ...], magnetometer: str, magnetometer_sigma):
+    def __init__(self, method: str, *, sources: tuple[DirectionSource, ...], magnetometer: str, magnetometer_sigma):
         if method not in METHODS:
             raise ValueError(f"determination method {method!r}; allowed: {METHODS}")
-        if not sun_sources:
-            raise ValueError("static determination needs at least one sun sensor")
+        if not sources:
+            raise ValueError("static determination needs at least one sun or nadir sensor beside the magnetometer")
         self.method = method
-        self.sun_sources = tuple(sun_sources)
+        self.sources = tuple(sources)
         self.magnetometer = magnetometer
         self.magnetometer_sigma = magnetometer_sigma
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         meas = ctx.group("meas")
         r_B_I = ctx.get("ref.B_I", reader=self.name)
-        r_sun_I = ctx.get("ref.sun_I", reader=self.name)
         mag = self.magnetometer
         v_mag = meas[f"{mag}.valid"]
         b_mag = bk.safe_normalize(meas[f"{mag}.B_B"])
         r_mag = bk.safe_normalize(r_B_I)
+        # The first valid source in order of preference: blend from the last one up.
+        # (No source valid: the last source's reference, as with a single source.)
+        r_sun = bk.safe_normalize(ctx.get(f"ref.{self.sources[-1].reference}", reader=self.name))
         b_sun, v_sun, sig_sun = 0.0, 0.0, 0.0
-        for src in reversed(self.sun_sources):
+        for src in reversed(self.sources):
             v = meas[f"{src.sensor}.valid"]
-            b_sun = v * bk.safe_normalize(meas[f"{src.sensor}.sun_B"]) + (1.0 - v) * b_sun
+            b_sun = v * bk.safe_normalize(meas[f"{src.sensor}.{src.output}"]) + (1.0 - v) * b_sun
+            r_src = bk.safe_normalize(ctx.get(f"ref.{src.reference}", reader=self.name))
+            r_sun = v * r_src + (1.0 - v) * r_sun
             sig_sun = v * src.sigma_rad + (1.0 - v) * sig_sun
             v_sun = bk.fmax(v, v_sun)
-        r_sun = bk.safe_normalize(r_sun_I)
         sep = bk.norm(bk.cross(b_sun, b_mag))
         valid = v_sun * v_mag * bk.where(sep >= float(np.sin(MIN_PAIR_ANGLE_RAD)), 1.0, 0.0)
         if self.method == "triad":

@@ -3,8 +3,8 @@
 Registered in :data:`adcs_opt.scenario.resolve.FSW_BUILDERS`, in chain order:
 
 1. :func:`attitude_knowledge` (``[sensors.*]``, ``[estimation]``, ``[obc]``): sample freshness, the
-   on-board computer, static determination when the suite has a sun sensor and a magnetometer, the
-   recursive filter;
+   on-board computer, static determination when the suite has a sun or nadir sensor and a
+   magnetometer, the recursive filter;
 2. :func:`modes` (``[modes]``): the mode manager;
 3. :func:`guidance` (``[guidance]``);
 4. :func:`control` (``[control]``): detumbling law, pointing law, momentum dumping;
@@ -20,7 +20,7 @@ from adcs_opt.control.magnetic import bdot_gain_avanzini
 from adcs_opt.conventions import R_EARTH_M
 from adcs_opt.fsw.allocation import CMGSteering, MagnetorquerAllocation, WheelTorqueAllocation
 from adcs_opt.fsw.control import MagneticLQR, QuaternionFeedback
-from adcs_opt.fsw.determination import StaticDetermination, SunSource
+from adcs_opt.fsw.determination import StaticDetermination, SunSource, nadir_source
 from adcs_opt.fsw.detumble import MagneticDetumble, MomentumDump
 from adcs_opt.fsw.estimation import FilterBlock, WheelMomentumSource
 from adcs_opt.fsw.guidance import InertialTarget, NadirTarget
@@ -82,18 +82,20 @@ def attitude_knowledge(ctx: FswBuildContext):
     obc = build_obc(s.get("obc", ObcConfig()), epoch_utc=sim.epoch_utc, gps_name=gps[0].name if gps else "gps")
     suns = [SunSource(x.name, x.sigma_rad) for x in ctx.sensors_of_kind("fine_sun")]
     suns += [SunSource(x.name, CSS_SIGMA_RAD) for x in ctx.sensors_of_kind("coarse_sun")]
+    # TRIAD takes any two directions: the nadir (Earth sensor) pairs with the field when no sun sensor is valid.
+    suns += [nadir_source(x.name, x.sigma_rad) for x in ctx.sensors_of_kind("nadir")]
     mags = ctx.sensors_of_kind("magnetometer")
     det = None
     if suns and mags:
         det = StaticDetermination(
             est_cfg.determination,
-            sun_sources=tuple(suns),
+            sources=tuple(suns),
             magnetometer=mags[0].name,
             magnetometer_sigma=_magnetometer_sigma(estimator, mags[0]),
         )
     if estimator is None and det is None:
         raise ScenarioError(
-            "estimation.filter", "none", "without a filter the suite needs a sun sensor and a magnetometer"
+            "estimation.filter", "none", "without a filter the suite needs a sun or nadir sensor and a magnetometer"
         )
     tachs = ctx.sensors_of_kind(TACHOMETER_KIND)
     held = tuple(estimator.propagation_sensors()) if estimator is not None else ()
