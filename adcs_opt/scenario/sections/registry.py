@@ -24,6 +24,7 @@ from adcs_opt.scenario.sections.montecarlo import parse_montecarlo
 from adcs_opt.scenario.sections.obc import parse_obc
 from adcs_opt.scenario.sections.pointing import parse_control, parse_guidance, parse_modes
 from adcs_opt.scenario.sections.power import build_power_components, parse_power, power_loads
+from adcs_opt.scenario.sections.requirements import parse_requirements
 from adcs_opt.scenario.sections.sensors import parse_sensors
 
 #: TOML table -> parser(reader) -> frozen config.
@@ -40,6 +41,7 @@ SECTION_PARSERS: dict[str, Callable[[TableReader], Any]] = {
     "modes": parse_modes,
     "power": parse_power,
     "montecarlo": parse_montecarlo,
+    "requirements": parse_requirements,
 }
 
 
