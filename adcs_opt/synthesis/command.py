@@ -27,8 +27,12 @@ def add_synth_parser(sub) -> None:
     )
     sy.add_argument("--decay-rate", type=float, default=None, metavar="R", help="LMI decay rate [1/s] (0.05)")
     sy.add_argument("--operating-point", choices=("nadir", "inertial"), default=None, help="default: from [guidance]")
-    sy.add_argument("--max-error-deg", type=float, default=10.0, metavar="DEG", help="Bryson attitude limit (10)")
-    sy.add_argument("--max-rate-deg-s", type=float, default=2.0, metavar="DEG_S", help="Bryson rate limit (2)")
+    sy.add_argument(
+        "--max-error-deg", type=float, default=None, metavar="DEG", help="attitude limit (10; magnetic: [control])"
+    )
+    sy.add_argument(
+        "--max-rate-deg-s", type=float, default=None, metavar="DEG_S", help="Bryson rate limit (2; magnetic: [control])"
+    )
     sy.add_argument("--continuous", action="store_true", help="lqr: continuous design instead of discrete")
     sy.add_argument("--no-simulation", action="store_true", help="skip the closed-loop run")
     sy.add_argument("--simulation-s", type=float, default=300.0, metavar="S", help="closed-loop run length (300)")
@@ -43,9 +47,9 @@ def _check(args) -> None:
         raise ScenarioError("--decay-rate", args.decay_rate, "allowed: a finite rate >= 0 [1/s]")
     if args.decay_rate is not None and args.method != "lmi":
         raise ScenarioError("--decay-rate", args.decay_rate, "only the lmi method takes a decay rate")
-    if not (math.isfinite(args.max_error_deg) and 0 < args.max_error_deg < 180):
+    if args.max_error_deg is not None and not (math.isfinite(args.max_error_deg) and 0 < args.max_error_deg < 180):
         raise ScenarioError("--max-error-deg", args.max_error_deg, "allowed: (0, 180)")
-    if not (math.isfinite(args.max_rate_deg_s) and args.max_rate_deg_s > 0):
+    if args.max_rate_deg_s is not None and not (math.isfinite(args.max_rate_deg_s) and args.max_rate_deg_s > 0):
         raise ScenarioError("--max-rate-deg-s", args.max_rate_deg_s, "allowed: > 0")
     if not (math.isfinite(args.simulation_s) and args.simulation_s > 0):
         raise ScenarioError("--simulation-s", args.simulation_s, "allowed: > 0 s")

@@ -236,6 +236,74 @@ def lqr_command(design: MagneticLQRDesign, x_err, B_B):
     return -bk.solve(H, rhs)
 
 
+def input_matrix_coefficients(design: MagneticLQRDesign) -> tuple[np.ndarray, np.ndarray]:
+    """``(B0, dB)`` with ``B(B_B) = B0 + sum_k B_B,k dB[k]`` (n x m, and 3 x n x m): the input matrix is
+    affine in the measured field (``m x B`` is linear in ``B``, the wheel columns constant), checked on
+    its CasADi Function (its Jacobian does not depend on the field). What a gains file stores."""
+    b = ca.SX.sym("B_B", 3)
+    Bu = design.input_matrix(b)
+    if ca.depends_on(ca.jacobian(ca.vec(Bu), b), b):
+        raise MagneticDesignError("the magnetic LQR's input matrix is not affine in the measured field")
+    B0 = np.asarray(design.input_matrix(np.zeros(3)), float)
+    dB = np.stack([np.asarray(design.input_matrix(np.eye(3)[k]), float) - B0 for k in range(3)])
+    return B0, dB
+
+
+def affine_input_matrix(B0, dB) -> ca.Function:
+    """The input-matrix Function ``B_B -> B0 + sum_k B_B,k dB[k]`` of a design read from a gains file."""
+    b = ca.SX.sym("B_B", 3)
+    B = ca.DM(np.asarray(B0, float)) + sum(b[k] * ca.DM(np.asarray(dB[k], float)) for k in range(3))
+    return ca.Function("magnetic_lqr_input_matrix", [b], [B])
+
+
+def design_from_gains(
+    *, P, R, A_d, Gamma, input_matrix_B0, input_matrix_dB, h_wheel0_Nms, period_s, state_names, input_names
+) -> MagneticLQRDesign:
+    """A :class:`MagneticLQRDesign` from the arrays ``adcs-opt synth magnetic`` writes (its ``[gains]``):
+    everything :func:`lqr_command` and :class:`~adcs_opt.fsw.control.MagneticLQR` use. The averaged
+    ``A``, ``G`` and ``Q`` are design-time quantities the file does not carry in ``[gains]`` and the law
+    does not use: NaN arrays of their shapes here."""
+    P = np.asarray(P, float)
+    n = P.shape[0]
+    nan = np.full((n, n), np.nan)
+    R = np.asarray(R, float)
+    return MagneticLQRDesign(
+        P=P,
+        R=R,
+        A=nan,
+        A_d=np.asarray(A_d, float),
+        Gamma=np.asarray(Gamma, float),
+        G=nan,
+        period_s=float(period_s),
+        input_matrix=affine_input_matrix(input_matrix_B0, input_matrix_dB),
+        closed_loop_eigenvalues=np.zeros(0),
+        state_names=tuple(state_names),
+        input_names=tuple(input_names),
+        h_wheel0=np.asarray(h_wheel0_Nms, float).ravel(),
+        Q_diag=np.full(n, np.nan),
+        R_diag=np.diag(R).copy(),
+    )
+
+
+def check_design(design: MagneticLQRDesign, *, n_coils: int, n_wheels: int, period_s: float) -> MagneticLQRDesign:
+    """``design`` if it fits a spacecraft with ``n_coils`` torquers and ``n_wheels`` wheels flown at the
+    on-board period ``period_s`` [s]; :class:`MagneticDesignError` naming the mismatch otherwise."""
+    n, m = 6 + n_wheels, n_coils + n_wheels
+    if design.P.shape != (n, n) or design.R.shape != (m, m):
+        raise MagneticDesignError(
+            f"the design has {design.P.shape[0]} states and {design.R.shape[0]} inputs; this spacecraft's magnetic "
+            f"LQR has {n} states and {m} inputs ({n_coils} coils, {n_wheels} wheels): re-run 'adcs-opt synth magnetic'"
+        )
+    if design.h_wheel0.size != n_wheels:
+        raise MagneticDesignError(f"the design has {design.h_wheel0.size} wheel momenta; expected {n_wheels}")
+    if abs(design.period_s - period_s) > 1e-9 * max(period_s, 1.0):
+        raise MagneticDesignError(
+            f"the design is discrete at {design.period_s} s; the on-board period is {period_s} s: "
+            "re-run 'adcs-opt synth magnetic' for this scenario"
+        )
+    return design
+
+
 def scenario_design_context(scenario, components):
     """What :func:`averaged_magnetic_lqr` needs of a scenario being resolved: its plant (built from
     ``components``, at rest: the operating point's wheel momentum is the bias), orbit, environment and

@@ -33,6 +33,8 @@ from adcs_opt.synthesis.gains import (
 from adcs_opt.synthesis.linear_model import ErrorStateModel, linearization
 
 METHODS = ("lqr", "lmi", "magnetic", "quaternion-pd")
+#: ``[gains]`` keys of a magnetic design (:func:`adcs_opt.synthesis.magnetic.design_from_gains`).
+MAGNETIC_GAINS_KEYS = ("P", "R", "A_d", "Gamma", "input_matrix_B0", "input_matrix_dB", "h_wheel0_Nms", "period_s")
 
 
 @dataclass
@@ -57,8 +59,8 @@ def synthesize(
     operating_point: str | None = None,
     inertia_uncertainty: float = 0.0,
     decay_rate: float | None = None,
-    max_error_deg: float = 10.0,
-    max_rate_deg_s: float = 2.0,
+    max_error_deg: float | None = None,
+    max_rate_deg_s: float | None = None,
     torque_limit_N_m: float | None = None,
     discrete: bool = True,
     simulate: bool = True,
@@ -74,16 +76,21 @@ def synthesize(
     inertia_uncertainty : ``F``, the +-fraction on each principal moment whose 8 vertices are checked
         (and, for "lmi", designed for).
     decay_rate : guaranteed decay rate [1/s] of the LMI design (default 0.05).
-    max_error_deg, max_rate_deg_s, torque_limit_N_m : the Bryson limits (torque default: the
-        actuators', :func:`~adcs_opt.synthesis.gains.actuator_torque_limit`).
+    max_error_deg, max_rate_deg_s, torque_limit_N_m : the Bryson limits (default 10 deg, 2 deg/s; for
+        "magnetic" the scenario's ``[control]`` limits; torque default: the actuators',
+        :func:`~adcs_opt.synthesis.gains.actuator_torque_limit`).
     simulate, simulation_s : fly the gain in the scenario for ``min(duration, simulation_s)`` [s].
     """
     if method not in METHODS:
         raise SynthesisError(f"method = {method!r}; allowed: {', '.join(METHODS)}")
     if method == "magnetic":
-        return _synthesize_magnetic(scenario, max_error_deg=max_error_deg, max_rate_deg_s=max_rate_deg_s)
+        return _synthesize_magnetic(
+            scenario, max_error_deg=max_error_deg, max_rate_deg_s=max_rate_deg_s, simulate=simulate
+        )
     from adcs_opt.sim.setup import build_simulation
 
+    max_error_deg = 10.0 if max_error_deg is None else max_error_deg
+    max_rate_deg_s = 2.0 if max_rate_deg_s is None else max_rate_deg_s
     kind = operating_point or _default_operating_point(scenario)
     sim = build_simulation(scenario, compile=False)
     model = ErrorStateModel(sim.plant)
@@ -194,30 +201,42 @@ def fly_quaternion_feedback(scenario, design: GainDesign, *, kind: str, duration
     }
 
 
-def _synthesize_magnetic(scenario, *, max_error_deg: float, max_rate_deg_s: float) -> SynthesisResult:
-    """The averaged magnetic LQR of :mod:`adcs_opt.synthesis.magnetic` (its public design function)."""
-    try:
-        from adcs_opt.synthesis.magnetic import averaged_magnetic_lqr
-    except ImportError as exc:  # the module is the nominal-law design of another part of the package
-        raise SynthesisError(f"synth magnetic needs adcs_opt.synthesis.magnetic ({exc})") from None
-    from adcs_opt.sim.setup import build_simulation
+def _synthesize_magnetic(
+    scenario, *, max_error_deg: float | None, max_rate_deg_s: float | None, simulate: bool = True
+) -> SynthesisResult:
+    """The averaged magnetic LQR of :mod:`adcs_opt.synthesis.magnetic` (its public design function), with
+    the scenario's ``[control]`` Bryson limits (``max_error_deg`` / ``max_rate_deg_s`` replace its
+    attitude and rate limits when given) on the plant the law's builder designs on: the same design."""
+    from adcs_opt.scenario.sections.pointing import ControlConfig
+    from adcs_opt.synthesis.magnetic import (
+        MagneticDesignError,
+        averaged_magnetic_lqr,
+        input_matrix_coefficients,
+        scenario_design_context,
+    )
 
     act = scenario.sections.get("actuators")
     if act is None or act.magnetorquers is None:
         raise SynthesisError("synth magnetic needs [actuators.magnetorquers]", constraint="actuators")
-    sim = build_simulation(scenario, compile=False)
+    cfg = scenario.sections.get("control", ControlConfig())
+    err = cfg.max_attitude_error_rad if max_error_deg is None else math.radians(max_error_deg)
+    rate = cfg.max_rate_error_rad_s if max_rate_deg_s is None else math.radians(max_rate_deg_s)
     wheels = act.wheels
-    tau_w = float(wheels.motor.K_i * wheels.motor.i_max) if wheels is not None else 1.0
-    d = averaged_magnetic_lqr(
-        sim,
-        max_attitude_error_rad=math.radians(max_error_deg),
-        max_rate_error_rad_s=math.radians(max_rate_deg_s),
-        max_momentum_error_Nms=1e-3,
-        max_dipole_Am2=float(np.max(act.magnetorquers.m_max)),
-        max_wheel_torque_Nm=tau_w,
-        wheels="wheels" if wheels is not None else None,
-    )
+    try:
+        d = averaged_magnetic_lqr(
+            scenario_design_context(scenario, scenario.built.components),
+            max_attitude_error_rad=err,
+            max_rate_error_rad_s=rate,
+            max_momentum_error_Nms=cfg.max_momentum_error_Nms,
+            max_dipole_Am2=float(np.max(act.magnetorquers.m_max)),
+            max_wheel_torque_Nm=cfg.max_wheel_torque_Nm,
+            wheels="wheels" if wheels is not None else None,
+        )
+    except MagneticDesignError as exc:
+        raise SynthesisError(str(exc), constraint="stabilisability") from None
+    max_error_deg, max_rate_deg_s = math.degrees(err), math.degrees(rate)
     rho = float(np.max(np.abs(d.closed_loop_eigenvalues)))
+    B0, dB = input_matrix_coefficients(d)
     design = GainDesign(
         method="magnetic",
         K=np.zeros((0, d.P.shape[0])),  # field-dependent: u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x on board
@@ -225,16 +244,71 @@ def _synthesize_magnetic(scenario, *, max_error_deg: float, max_rate_deg_s: floa
         input_names=tuple(d.input_names),
         weights={"Q": d.Q_diag, "R": d.R_diag, "rule": "Bryson", "period_s": d.period_s},
         closed_loop_eigenvalues=d.closed_loop_eigenvalues,
-        extra={"P": d.P, "A_d": d.A_d, "Gamma": d.Gamma, "h_wheel0_Nms": d.h_wheel0},
+        extra={
+            # what lqr_command needs (u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x, B_d = Gamma B(B_B)),
+            # written in [gains] and read back by [control] gains_file for law = "magnetic_lqr"
+            "P": d.P,
+            "R": d.R,
+            "A_d": d.A_d,
+            "Gamma": d.Gamma,
+            "input_matrix_B0": B0,
+            "input_matrix_dB": dB,
+            "h_wheel0_Nms": d.h_wheel0,
+            "period_s": d.period_s,
+        },
     )
     return SynthesisResult(
         design=design,
         operating_point={"kind": "nadir", "averaged_over": "one orbit"},
-        limits={"max_error_deg": max_error_deg, "max_rate_deg_s": max_rate_deg_s},
+        limits={
+            "max_error_deg": max_error_deg,
+            "max_rate_deg_s": max_rate_deg_s,
+            "max_momentum_error_Nms": cfg.max_momentum_error_Nms,
+            "max_wheel_torque_Nm": cfg.max_wheel_torque_Nm,
+            "max_dipole_Am2": float(np.max(act.magnetorquers.m_max)),
+        },
         linear_check={"averaged_discrete_spectral_radius": rho, "stable": bool(rho < 1.0)},
-        simulation_check={"flown": False, "reason": "the magnetic law computes its gain at build time"},
+        simulation_check=fly_magnetic_lqr(scenario, d) if simulate else {"flown": False, "reason": "--no-simulation"},
         scenario=scenario.name,
     )
+
+
+def fly_magnetic_lqr(scenario, design) -> dict:
+    """Nonlinear closed-loop run of the scenario (its whole duration: the magnetic law acts over
+    orbits) with its :class:`~adcs_opt.fsw.control.MagneticLQR` block flying ``design``; the summary's
+    nominal-mode pointing figures. ``{"flown": False, ...}`` when the scenario has no magnetic LQR."""
+    from adcs_opt.fsw.control import MagneticLQR
+    from adcs_opt.sim.engine import run
+    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.setup import build_simulation
+
+    ctrl = scenario.sections.get("control")
+    if ctrl is None or ctrl.law != "magnetic_lqr":
+        return {"flown": False, "reason": "the scenario's [control] law is not magnetic_lqr"}
+    flown = dataclasses.replace(scenario)
+    built = scenario.built
+    blocks = tuple(
+        MagneticLQR(
+            design,
+            magnetometer=b.magnetometer,
+            coil_axes_B=b.coil_axes_B,
+            tachometer=b.tachometer,
+            G_B=b.G_B,
+            J_rotor=b.J_rotor,
+        )
+        if isinstance(b, MagneticLQR)
+        else b
+        for b in built.fsw_blocks
+    )
+    flown.__dict__["built"] = dataclasses.replace(built, fsw_blocks=blocks)
+    sim = build_simulation(flown)
+    res = make_result(sim, run(sim))
+    row = res.summary.iloc[0]
+    out = {"flown": True, "duration_s": float(scenario.simulation.duration_s), "error": res.error or ""}
+    for k in ("nominal_from_s", "mean_pointing_error_deg", "p95_pointing_error_deg"):
+        if k in row and row[k] == row[k]:
+            out[k] = float(row[k])
+    return out
 
 
 # ---------------------------------------------------------------------------- gains file
@@ -280,8 +354,10 @@ def write_gains(result: SynthesisResult, path) -> Path:
     }
     if d.method != "magnetic":
         gains.update({"Kp_N_m": d.Kp, "Kd_N_m_s": d.Kd, "K": d.K})
+    else:  # the design the magnetic law flies (read back by [control] gains_file)
+        gains.update({k: v for k, v in d.extra.items() if k in MAGNETIC_GAINS_KEYS})
     gains["closed_loop_eigenvalues_re_im"] = d.closed_loop_eigenvalues
-    extra = {k: v for k, v in d.extra.items() if not isinstance(v, str)}
+    extra = {k: v for k, v in d.extra.items() if not isinstance(v, str) and k not in gains}
     lines = ['# Written by adcs-opt synth; read by [control] gains_file = "<this file>".']
     lines += _table("gains", gains) + [""]
     lines += _table("weights", d.weights) + [""]
