@@ -251,21 +251,32 @@ def control(ctx: FswBuildContext):
             raise ScenarioError(
                 "control.law", cfg.law, "the magnetic LQR's wheel momentum state needs a [sensors.wheel_tachometer]"
             )
-        # The gains are synthesised from the scenario's own plant (as the gimbal LQR is at build time).
-        from adcs_opt.synthesis.magnetic import MagneticDesignError, averaged_magnetic_lqr, scenario_design_context
+        from adcs_opt.synthesis import magnetic as mag
 
-        try:
-            design = averaged_magnetic_lqr(
-                scenario_design_context(ctx.scenario, ctx.components.values()),
-                max_attitude_error_rad=cfg.max_attitude_error_rad,
-                max_rate_error_rad_s=cfg.max_rate_error_rad_s,
-                max_momentum_error_Nms=cfg.max_momentum_error_Nms,
-                max_dipole_Am2=mtq.params.m_max,
-                max_wheel_torque_Nm=cfg.max_wheel_torque_Nm,
-                wheels="wheels" if wheels is not None else None,
-            )
-        except MagneticDesignError as exc:
-            raise ScenarioError("control.law", cfg.law, str(exc)) from None
+        if cfg.magnetic_gains is not None:  # [control] gains_file: the design of 'adcs-opt synth magnetic'
+            g = cfg.magnetic_gains
+            try:
+                design = mag.check_design(
+                    mag.design_from_gains(**{f: getattr(g, f) for f in g.__dataclass_fields__}),
+                    n_coils=mtq.params.axes_B.shape[1],
+                    n_wheels=0 if wheels is None else wheels.geometry.G_B.shape[1],
+                    period_s=ctx.scenario.simulation.obc_period_s,
+                )
+            except mag.MagneticDesignError as exc:
+                raise ScenarioError("control.gains_file", cfg.gains_file, str(exc)) from None
+        else:  # synthesised from the scenario's own plant (as the gimbal LQR is at build time)
+            try:
+                design = mag.averaged_magnetic_lqr(
+                    mag.scenario_design_context(ctx.scenario, ctx.components.values()),
+                    max_attitude_error_rad=cfg.max_attitude_error_rad,
+                    max_rate_error_rad_s=cfg.max_rate_error_rad_s,
+                    max_momentum_error_Nms=cfg.max_momentum_error_Nms,
+                    max_dipole_Am2=mtq.params.m_max,
+                    max_wheel_torque_Nm=cfg.max_wheel_torque_Nm,
+                    wheels="wheels" if wheels is not None else None,
+                )
+            except mag.MagneticDesignError as exc:
+                raise ScenarioError("control.law", cfg.law, str(exc)) from None
         blocks.append(
             MagneticLQR(
                 design,
