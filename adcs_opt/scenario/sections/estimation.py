@@ -79,27 +79,39 @@ def parse_estimation(reader: TableReader) -> EstimationConfig:
     return cfg
 
 
+#: What each sensor type gives the filters: ``(kind, builder(sensor, config) -> measurement)`` with kind
+#: ``"vector" | "quaternion" | "rate"``. A new sensor that feeds the filters adds one row here.
+MEASUREMENT_BUILDERS = {
+    FineSunSensor: ("vector", lambda s, c: VectorMeasurement(s.name, "sun_B", "sun_I", s.sigma_rad)),
+    CoarseSunSensors: ("vector", lambda s, c: VectorMeasurement(s.name, "sun_B", "sun_I", CSS_SIGMA_RAD)),
+    # sigma_rad is per axis, as for the fine sun sensor (VectorMeasurement: R = sigma^2 I3).
+    NadirSensor: ("vector", lambda s, c: VectorMeasurement(s.name, "nadir_B", "nadir_I", s.sigma_rad)),
+    Magnetometer: (
+        "vector",
+        lambda s, c: VectorMeasurement(s.name, "B_B", "B_I", c.magnetometer_model_sigma_rad, sigma_abs=s.sigma_T),
+    ),
+    StarTracker: (
+        "quaternion",
+        lambda s, c: QuaternionMeasurement(s.name, tuple(map(tuple, s.rotation_noise_covariance_B()))),
+    ),
+    Gyro: ("rate", lambda s, c: RateMeasurement(s.name, c.gyro_noise_scale * s.rate_noise_sigma)),
+}
+
+
 def measurements_for(config: EstimationConfig, sensors: tuple[Sensor, ...]):
-    """Vector, quaternion and rate measurement descriptions for the configured sensors."""
-    vectors, quats, rates, gyro = [], [], [], None
+    """Vector, quaternion and rate measurement descriptions for the configured sensors (by
+    :data:`MEASUREMENT_BUILDERS`), and the gyro (the last one) that drives a gyro-driven filter."""
+    found: dict[str, list] = {"vector": [], "quaternion": [], "rate": []}
+    gyro = None
     for s in sensors:
-        if isinstance(s, FineSunSensor):
-            vectors.append(VectorMeasurement(s.name, "sun_B", "sun_I", s.sigma_rad))
-        elif isinstance(s, CoarseSunSensors):
-            vectors.append(VectorMeasurement(s.name, "sun_B", "sun_I", CSS_SIGMA_RAD))
-        elif isinstance(s, NadirSensor):
-            # sigma_rad is per axis, as for the fine sun sensor (VectorMeasurement: R = sigma^2 I3).
-            vectors.append(VectorMeasurement(s.name, "nadir_B", "nadir_I", s.sigma_rad))
-        elif isinstance(s, Magnetometer):
-            vectors.append(
-                VectorMeasurement(s.name, "B_B", "B_I", config.magnetometer_model_sigma_rad, sigma_abs=s.sigma_T)
-            )
-        elif isinstance(s, StarTracker):
-            quats.append(QuaternionMeasurement(s.name, tuple(map(tuple, s.rotation_noise_covariance_B()))))
-        elif isinstance(s, Gyro):
+        entry = MEASUREMENT_BUILDERS.get(type(s))
+        if entry is None:
+            continue  # a sensor the filters do not fuse (GPS, tachometer, encoder)
+        kind, build = entry
+        found[kind].append(build(s, config))
+        if kind == "rate":
             gyro = s
-            rates.append(RateMeasurement(s.name, config.gyro_noise_scale * s.rate_noise_sigma))
-    return tuple(vectors), tuple(quats), tuple(rates), gyro
+    return tuple(found["vector"]), tuple(found["quaternion"]), tuple(found["rate"]), gyro
 
 
 def build_estimator(config: EstimationConfig, sensors: tuple[Sensor, ...], *, J_B) -> MEKF | AEKF | None:
