@@ -4,12 +4,15 @@
 a shipped one) and writes the time history (Parquet + CSV), the one-row summary and PNG plots;
 ``adcs-opt scenario list`` / ``adcs-opt scenario show NAME`` print the shipped scenarios.
 Bad input prints one line naming the problem and exits with status 2; a run that stops part-way
-still writes what it computed and exits with status 1.
+still writes what it computed and exits with status 1; a run stopped by SIGINT / SIGTERM writes what it
+computed (``completed: false``) and exits with 130 / 143. ``simulate`` streams its rows to Parquet,
+checks, locks and atomically replaces its output folder (:mod:`adcs_opt.sim.output`).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -44,7 +47,11 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("scenario", help="scenario TOML file, or a shipped scenario name such as 'orcasat'")
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     sim.add_argument(
-        "--out", type=Path, default=None, metavar="DIR", help="output folder (default: results/<scenario>)"
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: results/<scenario>), replaced whole by the run's files at its end; "
+        "refused if it holds other files or another run is writing it",
     )
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument(
@@ -72,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     from adcs_opt.synthesis.command import add_synth_parser
 
     add_synth_parser(sub)
+    from adcs_opt.studies.command import add_study_parser
+
+    add_study_parser(sub)
 
     sc = sub.add_parser("scenario", help="list or print the shipped scenarios", description="Shipped scenarios.")
     sc_sub = sc.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
@@ -147,7 +157,7 @@ def _montecarlo(args) -> int:
 
 def _simulate(args) -> int:
     from adcs_opt.sim.engine import run
-    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.output import ParquetRowWriter, RunFolder, StopOnSignal, check_free_disk, write_streamed_run
     from adcs_opt.sim.setup import build_simulation
 
     if args.duration is not None and not (args.duration > 0 and args.duration < 1e8):
@@ -155,7 +165,7 @@ def _simulate(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         check_run_span(scenario.simulation.epoch_utc, args.duration, key="--duration")
-    out = args.out if args.out is not None else Path("results") / scenario.name
+    out = args.out if args.out is not None else str(Path("results") / scenario.name)
     sim = build_simulation(scenario, compile=not args.no_compile, engine=args.engine)
     if args.flight_software == "c":
         import dataclasses
@@ -165,18 +175,41 @@ def _simulate(args) -> int:
         if sim.flight_software is None:
             raise ScenarioError("--flight-software", "c", "the scenario has no flight software: add [sensors.*] tables")
         sim = dataclasses.replace(sim, flight_software_library=sil_flight_software(sim))
-    raw = run(sim, progress=not args.quiet, duration_s=args.duration)
-    result = make_result(sim, raw)
-    paths = result.write(out)
-    if not args.no_plots:
-        from adcs_opt.sim.plots import plot_all
+    if args.duration is not None and args.duration < sim.log_period_s * (1 - 1e-12):
+        raise ScenarioError(
+            "--duration",
+            args.duration,
+            f"must be at least simulation.log_period_s = {sim.log_period_s:g} s (one logged row per log period)",
+        )
+    command = " ".join(["adcs-opt", *getattr(args, "argv", [])])
+    with RunFolder(out, command=command) as folder, StopOnSignal() as stop:
+        writer = ParquetRowWriter(folder.work / "results.parquet")
 
-        paths += plot_all(result.frame, out)
-    summary = result.summary.iloc[0]
+        def on_start(columns: list[str], n_rows: int) -> None:
+            value = args.duration if args.duration is not None else sim.duration_s
+            check_free_disk(folder.parent, n_rows, len(columns), value=value)
+            writer.start(columns, n_rows)
+
+        try:
+            raw = run(
+                sim,
+                progress=not args.quiet,
+                duration_s=args.duration,
+                on_start=on_start,
+                on_rows=writer,
+                keep_rows=False,
+                should_stop=stop.reason,
+            )
+        finally:
+            writer.close()
+        summary_frame, n_files = write_streamed_run(sim, raw, folder.work, plots=not args.no_plots)
+        folder.commit()
+    summary = summary_frame.iloc[0]
+    error = raw.error or summary["incomplete_reason"]
     print(
         f"simulated {summary['simulated_s']:.0f} s in {summary['wall_time_s']:.2f} s of loop "
         f"({summary['real_time_factor']:.0f}x real time; build and compile {summary['build_time_s']:.1f} s); "
-        f"wrote {len(paths)} files to {out}"
+        f"wrote {n_files} files to {out}"
     )
     for key in (
         "detumble_time_s",
@@ -191,20 +224,41 @@ def _simulate(args) -> int:
     ):
         if key in summary:
             print(f"  {key} = {summary[key]:.4g}")
-    if raw.error:
+    if raw.stopped:
         print(
-            f"adcs-opt: the run stopped early ({result.error}); the results up to that point were written",
+            f"adcs-opt: {raw.stopped} at t = {summary['simulated_s']:.0f} s; the {raw.n_rows:,} rows computed so far "
+            f"were written to {out} (summary.json: completed false)",
             file=sys.stderr,
         )
+        return stop.exit_status or 130
+    if raw.error:
+        print(f"adcs-opt: the run stopped early ({error}); the results up to that point were written", file=sys.stderr)
         return 1
-    if result.error:
-        print(f"adcs-opt: the run is not valid ({result.error}); its results were written", file=sys.stderr)
+    if error:
+        print(f"adcs-opt: the run is not valid ({error}); its results were written", file=sys.stderr)
         return 1
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
+    args.argv = argv
+    try:
+        status = _dispatch(args)
+        sys.stdout.flush()  # a closed pipe (``| head``) shows here, not at exit
+        return status
+    except BrokenPipeError:
+        # The reader of our output has gone (``adcs-opt ... | head``): finish quietly, as a SIGPIPE would.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + 13
+    except KeyboardInterrupt:
+        print("adcs-opt: interrupted", file=sys.stderr)
+        return 130
+
+
+def _dispatch(args) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
@@ -212,6 +266,10 @@ def main(argv: list[str] | None = None) -> int:
             return _montecarlo(args)
         if args.command == "codegen":
             return _codegen(args)
+        if args.command == "study":
+            from adcs_opt.studies.command import main_from_args as study_main
+
+            return study_main(args)
         if args.command == "synth":
             from adcs_opt.synthesis.command import main_from_args
 

@@ -152,6 +152,7 @@ def run(
     progress: bool = False,
     duration_s: float | None = None,
     engine: str | None = None,
+    on_start: Callable[[list[str], int], None] | None = None,
     on_rows: Callable[[np.ndarray, np.ndarray], None] | None = None,
     keep_rows: bool = True,
     should_stop: Callable[[], str | bool | None] | None = None,
@@ -160,6 +161,9 @@ def run(
 
     Parameters
     ----------
+    on_start : called with ``(columns, n_rows)`` (the rows a complete run logs) once the loop is built,
+        before the first chunk (e.g. to open the output and check its size against the free disk; an
+        exception it raises ends the run before it starts).
     on_rows : called with ``(t_s, rows)`` of every chunk as it is computed (``rows`` is
         ``(n, len(columns))``, absent estimates already NaN), in time order; the rows before a
         divergence come in a last, shorter block.
@@ -194,6 +198,8 @@ def run(
     else:
         stepper = _ReferenceStepper(loop, sim.compile, sim.flight_software_library)
     build_time = time.perf_counter() - t_build
+    if on_start is not None:
+        on_start(list(loop.columns), n_rows_total)
 
     wall0 = time.perf_counter()
     # Untouched pages of np.empty take no memory: a run stopped early holds only what it computed.

@@ -31,14 +31,30 @@ class SimulationResult:
         """Write ``results.parquet``, ``results.csv``, ``summary.csv`` and ``summary.json``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [out / "results.parquet", out / "results.csv", out / "summary.csv", out / "summary.json"]
+        paths = [out / "results.parquet", out / "results.csv"]
         self.frame.to_parquet(paths[0])
         self.frame.to_csv(paths[1])
-        self.summary.to_csv(paths[2], index=False)
-        row = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in self.summary.iloc[0].items()}
-        row = {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
-        paths[3].write_text(json.dumps({**row, "error": self.error, **self.metadata}, indent=2, default=str))
-        return paths
+        return paths + write_summary(self.summary, out, error=self.error, metadata=self.metadata)
+
+
+def write_summary(
+    summary: pd.DataFrame,
+    out_dir: str | Path,
+    *,
+    error: str | None,
+    metadata: dict[str, Any] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> list[Path]:
+    """``summary.csv`` (the row) and ``summary.json`` (the row with non-finite figures as null, ``error``,
+    ``extra`` and the scenario's ``metadata``) in ``out_dir``."""
+    out = Path(out_dir)
+    paths = [out / "summary.csv", out / "summary.json"]
+    summary.to_csv(paths[0], index=False)
+    row = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in summary.iloc[0].items()}
+    row = {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
+    doc = {**row, "error": error, **(extra or {}), **(metadata or {})}
+    paths[1].write_text(json.dumps(doc, indent=2, default=str))
+    return paths
 
 
 def to_frame(sim: Simulation, raw: RawResult) -> pd.DataFrame:
@@ -151,16 +167,20 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
     false, and ``incomplete_reason`` names the figures (for a run stopped early it is the engine's
     error). A complete run has ``incomplete_reason`` None.
     """
+    # Duck-typed ``raw`` (tests pass a namespace): RawResult's newer fields are optional.
+    simulated = raw.simulated_s if hasattr(raw, "simulated_s") else (float(raw.t_s[-1]) if len(raw.t_s) else 0.0)
+    stopped = getattr(raw, "stopped", None)
+    has_rows = len(frame) > 0
     row: dict[str, Any] = {
         "scenario": sim.metadata.get("scenario", ""),
-        "simulated_s": float(raw.t_s[-1]) if raw.t_s.size else 0.0,
+        "simulated_s": simulated,
         "wall_time_s": raw.wall_time_s,
         "build_time_s": raw.build_time_s,
         "engine": raw.engine,
-        "real_time_factor": (float(raw.t_s[-1]) / raw.wall_time_s) if raw.t_s.size and raw.wall_time_s > 0 else 0.0,
-        "completed": raw.error is None,
+        "real_time_factor": simulated / raw.wall_time_s if has_rows and raw.wall_time_s > 0 else 0.0,
+        "completed": raw.error is None and stopped is None,
     }
-    if raw.t_s.size:
+    if has_rows:
         w = frame[[c for c in frame.columns if c.startswith("omega_BI_B_")]].to_numpy()
         rate = np.linalg.norm(w, axis=1)
         row["final_rate_deg_s"] = float(np.degrees(rate[-1]))
@@ -174,20 +194,56 @@ def summarise(sim: Simulation, raw: RawResult, frame: pd.DataFrame) -> pd.DataFr
         row.update(_power_summary(frame))
         if "env.illumination [-]" in frame:
             row["sunlit_fraction"] = float(frame["env.illumination [-]"].mean())
-    if EST_ERROR_ANGLE in frame.columns and raw.t_s.size:
+    if EST_ERROR_ANGLE in frame.columns and has_rows:
         s = estimation_summary(frame)
         row["mean_estimation_error_deg"] = s["mean_error_deg"]
         row["p95_estimation_error_deg"] = s["p95_error_deg"]
         row["estimation_summary_from_s"] = s["from_s"]
-    if raw.t_s.size:
+    if has_rows:
         row.update(mode_summary(sim, frame))
-    row["incomplete_reason"] = raw.error
+    row["incomplete_reason"] = raw.error or stopped
     bad = non_finite_metrics(row)
     if bad:
         row["completed"] = False
         reason = f"not finite: {', '.join(bad)} (a diverged state or filter, or no valid sample)"
-        row["incomplete_reason"] = f"{raw.error}; {reason}" if raw.error else reason
+        first = row["incomplete_reason"]
+        row["incomplete_reason"] = f"{first}; {reason}" if first else reason
     return pd.DataFrame([row])
+
+
+def summary_columns(columns: list[str]) -> list[str]:
+    """The logged columns :func:`summarise` reads (rates, nadir and target pointing errors, momentum,
+    power and battery, illumination, mode, estimation error and its initialisation flag): a summary
+    of a streamed run reads only these from its Parquet file."""
+    suffixes = (".power [W]", ".generated_power [W]", ".soc [-]", "energy_curtailed [J]", "energy_unserved [J]")
+    names = (
+        "pointing_error_nadir [rad]",
+        "power_consumed [W]",
+        "power_generated [W]",
+        "env.illumination [-]",
+        "mode [-]",
+        "est.initialised [-]",
+        POINTING_ERROR,
+        EST_ERROR_ANGLE,
+    )
+    wanted = []
+    for c in columns:
+        if (c in names or c.startswith(("omega_BI_B_", "h_total_I_")) or c.endswith(suffixes)) and c not in wanted:
+            wanted.append(c)
+    return wanted
+
+
+def summarise_parquet(sim: Simulation, raw: RawResult, path: str | Path) -> pd.DataFrame:
+    """:func:`summarise` of a run whose rows were streamed to ``path`` (``run(..., keep_rows=False)``
+    with :class:`adcs_opt.sim.output.ParquetRowWriter`), reading only :func:`summary_columns`."""
+    import pyarrow.parquet as pq
+
+    names = pq.read_schema(path).names
+    wanted = summary_columns(names) + [TIME_INDEX]
+    frame = pq.read_table(path, columns=wanted).to_pandas()
+    if frame.index.name != TIME_INDEX:
+        frame = frame.set_index(TIME_INDEX)
+    return summarise(sim, raw, frame)
 
 
 def make_result(sim: Simulation, raw: RawResult) -> SimulationResult:

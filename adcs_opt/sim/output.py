@@ -1,0 +1,454 @@
+"""The files of one command-line run, written so that nothing is lost or mixed.
+
+* **Streamed rows**: :class:`ParquetRowWriter` is the engine's ``on_start`` / ``on_rows`` pair
+  (:func:`adcs_opt.sim.engine.run`): ``results.parquet`` grows by one row group per engine chunk, so a
+  run holds one chunk in memory whatever its duration. The summary then reads only the columns it needs
+  (:func:`adcs_opt.sim.results.summarise_parquet`), ``results.csv`` is copied from the Parquet file
+  row group by row group (omitted above :data:`CSV_MAX_ROWS` rows, with a note in ``summary.json``), and
+  the plots read at most :data:`PLOT_MAX_ROWS` rows (every k-th row of a longer run).
+* **Disk**: :func:`check_free_disk` refuses a run whose files would not fit the free space, before it
+  starts, from the bytes per logged value measured on the shipped scenarios.
+* **The output folder** (:class:`RunFolder`): checked before the run (:func:`check_out_path`: not empty,
+  not a file, not under ``/proc`` / ``/sys`` / ``/dev``, a creatable parent we can write in, no foreign
+  files in it); locked (``.<name>.lock`` beside it, ``fcntl.flock``: a second run into it is refused,
+  naming the first one's PID and start time; the kernel drops the lock of a dead process, so a stale lock
+  file is simply taken over); the run is written into a temporary folder beside the target and swapped
+  into place at the end (``renameat2(RENAME_EXCHANGE)`` where Linux offers it, else two renames), so the
+  target holds one whole run, never files of two runs or the plots of an older one.
+* **Interrupts**: :class:`StopOnSignal` turns the first SIGINT / SIGTERM into a stop request that the
+  engine honours at its next chunk boundary (``should_stop``); a second one aborts the writing (the
+  target keeps the previous run).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import datetime as dt
+import errno
+import fcntl
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adcs_opt.scenario.errors import ScenarioError
+
+RESULTS_PARQUET = "results.parquet"
+RESULTS_CSV = "results.csv"
+SUMMARY_CSV = "summary.csv"
+SUMMARY_JSON = "summary.json"
+#: The files a run writes besides its PNG plots; a folder holding anything else is not replaced.
+RUN_FILES = (RESULTS_PARQUET, RESULTS_CSV, SUMMARY_CSV, SUMMARY_JSON)
+#: Above this many rows ``results.csv`` is not written (it would take ~3.5 kB a row for ORCASat's
+#: 203 columns; ``results.parquet`` holds every row) and ``summary.json`` says so.
+CSV_MAX_ROWS = 100_000
+#: Plots of a longer run read every k-th row (the curves are envelopes of far more samples than pixels).
+PLOT_MAX_ROWS = 100_000
+#: Measured on ORCASat (203 columns, 1e5 rows): 7.2 B per value in Parquet (snappy), 17.2 in CSV.
+PARQUET_BYTES_PER_VALUE = 8.0
+CSV_BYTES_PER_VALUE = 18.0
+#: Plots, summaries and a margin [B].
+SPARE_BYTES = 64 * 2**20
+#: Kernel file systems: never an output folder.
+FORBIDDEN_ROOTS = ("/proc", "/sys", "/dev")
+
+
+# ---------------------------------------------------------------------------------------- rows
+def unique_columns(columns: list[str]) -> tuple[list[str], list[int]]:
+    """Column names kept once (an output repeating a state under its name, as :func:`to_frame` does) and
+    their positions in a row."""
+    names, index, seen = [], [], set()
+    for i, c in enumerate(columns):
+        if c not in seen:
+            seen.add(c)
+            names.append(c)
+            index.append(i)
+    return names, index
+
+
+class ParquetRowWriter:
+    """``results.parquet`` written as the run goes: ``start(columns, n_rows)`` opens it (the engine's
+    ``on_start``), each call ``(t_s, rows)`` appends one row group (``on_rows``), :meth:`close` ends it.
+    The file reads back with pandas as :func:`adcs_opt.sim.results.to_frame` would give it (index
+    ``t [s]``)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.n_rows = 0
+        self._writer = None
+        self._schema = None
+        self._index: list[int] = []
+
+    def start(self, columns: list[str], n_rows: int | None = None) -> None:
+        import pandas as pd
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from adcs_opt.sim.results import TIME_INDEX
+
+        names, self._index = unique_columns(columns)
+        empty = pd.DataFrame({c: np.empty(0) for c in names}, index=pd.Index(np.empty(0), name=TIME_INDEX))
+        self._schema = pa.Schema.from_pandas(empty, preserve_index=True)
+        self._writer = pq.ParquetWriter(self.path, self._schema)
+
+    def __call__(self, t_s: np.ndarray, rows: np.ndarray) -> None:
+        import pyarrow as pa
+
+        arrays = [pa.array(rows[:, i]) for i in self._index] + [pa.array(np.asarray(t_s, float))]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        self.n_rows += len(t_s)
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
+def _batches(path: Path, columns: list[str] | None = None, batch_size: int = 4096):
+    """DataFrames of the Parquet file's rows, a batch at a time, index ``t [s]``."""
+    import pyarrow.parquet as pq
+
+    from adcs_opt.sim.results import TIME_INDEX
+
+    pf = pq.ParquetFile(path)
+    for batch in pf.iter_batches(batch_size=batch_size, columns=columns):
+        df = batch.to_pandas()
+        if TIME_INDEX in df.columns:
+            df = df.set_index(TIME_INDEX)
+        yield df
+
+
+def write_csv_from_parquet(parquet: str | Path, csv: str | Path) -> int:
+    """Copy the Parquet file's rows to CSV a batch at a time (bounded memory); returns the row count."""
+    n = 0
+    with open(csv, "w", newline="", encoding="utf-8") as fh:
+        for df in _batches(Path(parquet)):
+            df.to_csv(fh, header=n == 0)
+            n += len(df)
+    if n == 0:  # no row: the header alone
+        import pyarrow.parquet as pq
+
+        pq.read_table(parquet).to_pandas().to_csv(csv)
+    return n
+
+
+def read_for_plots(parquet: str | Path, max_rows: int = PLOT_MAX_ROWS):
+    """The run's frame for the plots: every row, or every k-th row of a run longer than ``max_rows``
+    (k = ceil(rows / max_rows)), read a batch at a time."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    n = pq.ParquetFile(parquet).metadata.num_rows
+    stride = max(1, math.ceil(n / max_rows))
+    if stride == 1:
+        return pq.read_table(parquet).to_pandas()
+    parts, offset = [], 0
+    for df in _batches(Path(parquet), batch_size=stride * 1024):
+        parts.append(df.iloc[(-offset) % stride :: stride])
+        offset += len(df)
+    return pd.concat(parts)
+
+
+def write_streamed_run(sim, raw, work: str | Path, *, plots: bool = True) -> tuple[Any, int]:
+    """Summary, CSV and plots of a run streamed to ``work/results.parquet``: the one-row summary
+    DataFrame and the number of files in ``work``. ``summary.json`` adds ``rows`` (logged rows) and
+    ``results_csv`` (None when written, else why not)."""
+    from adcs_opt.sim.results import summarise_parquet, write_summary
+
+    work = Path(work)
+    parquet = work / RESULTS_PARQUET
+    summary = summarise_parquet(sim, raw, parquet)
+    error = raw.error or summary["incomplete_reason"].iloc[0]
+    extra: dict[str, Any] = {"rows": int(raw.n_rows), "results_csv": None}
+    if raw.n_rows <= CSV_MAX_ROWS:
+        write_csv_from_parquet(parquet, work / RESULTS_CSV)
+    else:
+        extra["results_csv"] = (
+            f"not written: {raw.n_rows:,} rows is more than CSV_MAX_ROWS = {CSV_MAX_ROWS:,} "
+            "(every row is in results.parquet)"
+        )
+    write_summary(summary, work, error=error, metadata=dict(sim.metadata), extra=extra)
+    if plots:
+        from adcs_opt.sim.plots import plot_all
+
+        frame = read_for_plots(parquet)
+        if len(frame):
+            plot_all(frame, work)
+    return summary, len([p for p in work.iterdir() if not p.name.startswith(".")])
+
+
+# ---------------------------------------------------------------------------------------- disk
+def estimated_bytes(n_rows: int, n_columns: int) -> dict[str, float]:
+    """Bytes the files of a run need: ``results.parquet``, ``results.csv`` (0 above
+    :data:`CSV_MAX_ROWS` rows) and the rest (:data:`SPARE_BYTES`)."""
+    values = float(n_rows) * float(n_columns)
+    return {
+        RESULTS_PARQUET: values * PARQUET_BYTES_PER_VALUE,
+        RESULTS_CSV: values * CSV_BYTES_PER_VALUE if n_rows <= CSV_MAX_ROWS else 0.0,
+        "other": float(SPARE_BYTES),
+    }
+
+
+def _size(b: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if b >= scale:
+            return f"{b / scale:.1f} {unit}"
+    return f"{b / 1e3:.0f} kB"
+
+
+def check_free_disk(folder: str | Path, n_rows: int, n_columns: int, *, key: str = "--duration", value=None) -> None:
+    """Raise :class:`ScenarioError` naming ``key`` when the run's files (:func:`estimated_bytes`) would not
+    fit the free space of ``folder``."""
+    need = estimated_bytes(n_rows, n_columns)
+    total = sum(need.values())
+    free = shutil.disk_usage(folder).free
+    if total > free:
+        parts = ", ".join(f"{k} {_size(v)}" for k, v in need.items() if v and k != "other")
+        raise ScenarioError(
+            key,
+            value,
+            f"the run's files need about {_size(total)} ({n_rows:,} rows x {n_columns} columns: {parts}) but "
+            f"only {_size(free)} is free in {folder}: shorten the run, raise simulation.log_period_s or choose "
+            "another --out",
+        )
+
+
+# ---------------------------------------------------------------------------------------- folder
+def _is_run_file(name: str) -> bool:
+    return name in RUN_FILES or name.endswith(".png")
+
+
+def check_out_path(text: str | os.PathLike) -> Path:
+    """The absolute output folder of ``--out``, or :class:`ScenarioError` (key ``--out``) for a path that
+    cannot hold a run: empty, an existing file, under ``/proc`` / ``/sys`` / ``/dev``, the current folder
+    or one above it, or a folder holding files that are not a run's (it would be replaced)."""
+    raw = os.fspath(text)
+    if not raw.strip():
+        raise ScenarioError("--out", raw, "must name a folder (an empty path would write into the current folder)")
+    p = Path(os.path.abspath(os.path.expanduser(raw)))
+    real = Path(os.path.realpath(p))
+    for root in FORBIDDEN_ROOTS:
+        if real == Path(root) or Path(root) in real.parents:
+            raise ScenarioError("--out", raw, f"is under {root}, a kernel file system: choose a folder on a disk")
+    cwd = Path.cwd().resolve()
+    if real == cwd or real in cwd.parents:
+        raise ScenarioError("--out", raw, "must not be the current folder or one above it: name a folder for the run")
+    for parent in p.parents:  # `file/sub`: a part of the path is a file
+        if parent.exists() and not parent.is_dir():
+            raise ScenarioError("--out", raw, f"{parent} is a file, not a folder")
+    if p.is_symlink():
+        raise ScenarioError("--out", raw, f"is a symbolic link (to {real}): give the folder itself")
+    if p.exists() and not p.is_dir():
+        raise ScenarioError("--out", raw, "exists and is not a folder")
+    if p.is_dir():
+        try:
+            foreign = sorted(n for n in os.listdir(p) if not _is_run_file(n))
+        except OSError as exc:
+            raise ScenarioError("--out", raw, f"cannot be read ({exc.strerror})") from None
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")
+            raise ScenarioError(
+                "--out",
+                raw,
+                f"holds files that are not a run's ({shown}); a run replaces its folder whole: "
+                "choose a new or empty folder",
+            )
+    return p
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where unavailable."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, getattr(errno, "ENOTSUP", errno.EINVAL)):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+class RunFolder:
+    """The output folder of one run: locked, written in a temporary folder beside it (:attr:`work`),
+    swapped into place by :meth:`commit`. A context manager: leaving it without :meth:`commit` removes
+    the temporary folder (the target keeps what it held) and releases the lock.
+
+    Parameters
+    ----------
+    target : the folder, as given to ``--out`` (checked by :func:`check_out_path`).
+    command : shown to a second run that finds the folder locked.
+    """
+
+    def __init__(self, target: str | os.PathLike, *, command: str = ""):
+        self.target = check_out_path(target)
+        self.parent = self.target.parent
+        self.lock_path = self.parent / f".{self.target.name}.lock"
+        self.command = command
+        self.work: Path | None = None
+        self.committed = False
+        self._lock_fd: int | None = None
+
+    # -- lock
+    def _acquire(self) -> None:
+        try:
+            self.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError("--out", str(self.target), f"its folder cannot be created ({exc.strerror})") from None
+        while True:
+            try:
+                fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise ScenarioError(
+                    "--out", str(self.target), f"cannot write in {self.parent} ({exc.strerror})"
+                ) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = self._holder(fd)
+                os.close(fd)
+                raise ScenarioError(
+                    "--out",
+                    str(self.target),
+                    f"is being written by another run ({holder}): wait for it or choose another folder",
+                ) from None
+            # The lock file may have been removed (its run finished) between open and flock: retry on the new one.
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.lock_path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        info = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "command": self.command,
+        }
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps(info).encode())
+        self._lock_fd = fd
+
+    @staticmethod
+    def _holder(fd: int) -> str:
+        try:
+            os.lseek(fd, 0, os.SEEK_SET)
+            info = json.loads(os.read(fd, 65536).decode() or "{}")
+        except (OSError, ValueError):
+            info = {}
+        if not info:
+            return "its lock file gives no details"
+        text = f"PID {info.get('pid')} on {info.get('host')}, started {info.get('started')}"
+        return text + (f": {info['command']}" if info.get("command") else "")
+
+    def _release(self) -> None:
+        if self._lock_fd is None:
+            return
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.lock_path)  # while still holding it: a waiting run retries on a new file
+        os.close(self._lock_fd)
+        self._lock_fd = None
+
+    # -- folder
+    def _stale(self) -> list[Path]:
+        return [*self.parent.glob(f".{self.target.name}.tmp-*"), *self.parent.glob(f".{self.target.name}.old-*")]
+
+    def __enter__(self) -> RunFolder:
+        self._acquire()
+        try:
+            for stale in self._stale():  # left by a killed run (we hold the lock: no live run owns them)
+                shutil.rmtree(stale, ignore_errors=True)
+            self.work = self.parent / f".{self.target.name}.tmp-{os.getpid()}"
+            self.work.mkdir()
+            probe = self.work / ".probe"
+            probe.write_bytes(b"adcs-opt")
+            probe.unlink()
+        except OSError as exc:
+            self.__exit__(None, None, None)
+            raise ScenarioError("--out", str(self.target), f"cannot write in {self.parent} ({exc.strerror})") from None
+        return self
+
+    def commit(self) -> None:
+        """Put the finished run in place of the target, in one step where the system allows."""
+        if self.target.exists():
+            if _exchange(self.work, self.target):
+                shutil.rmtree(self.work)  # now the previous run
+            else:
+                old = self.parent / f".{self.target.name}.old-{os.getpid()}"
+                os.rename(self.target, old)
+                os.rename(self.work, self.target)
+                shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(self.work, self.target)
+        self.committed = True
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if not self.committed and self.work is not None:
+                shutil.rmtree(self.work, ignore_errors=True)
+        finally:
+            self._release()
+
+
+# ---------------------------------------------------------------------------------------- signals
+class StopOnSignal:
+    """SIGINT / SIGTERM as a stop request inside the block (main thread; elsewhere it does nothing).
+
+    The first signal sets :attr:`signum`; :meth:`reason` (the engine's ``should_stop``) then returns
+    ``"interrupted by SIGINT"`` and the run ends at its next chunk boundary. A second signal raises
+    :class:`KeyboardInterrupt` (the writing is abandoned). :attr:`exit_status` is 128 + the signal number
+    (130 for SIGINT, 143 for SIGTERM)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum, frame) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def reason(self) -> str | None:
+        if self.signum is None:
+            return None
+        return f"interrupted by {signal.Signals(self.signum).name}"
+
+    @property
+    def exit_status(self) -> int:
+        return 128 + int(self.signum) if self.signum is not None else 0
+
+    def __enter__(self) -> StopOnSignal:
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, previous in self._previous.items():
+            signal.signal(s, previous)
+        self._previous.clear()
