@@ -1,0 +1,96 @@
+"""``adcs-opt study NAME``: the command-line front of :mod:`adcs_opt.studies`."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from adcs_opt.scenario.errors import ScenarioError
+from adcs_opt.studies import STUDIES
+
+
+def add_study_parser(sub) -> None:
+    """Register the ``study`` subcommand on an ``argparse`` subparsers object."""
+    from adcs_opt.studies.orcasat import DEFAULT_OUT, DEFAULT_RUNS, FAIL_AT_S, QUICK_RUNS
+
+    st = sub.add_parser(
+        "study",
+        help="run a design study (orcasat: the five ADCS architectures of the seed's section 17)",
+        description="The ORCASat architecture study: five architectures (baseline, magnetometer_only, "
+        "nadir_magnetometer, nadir_magnetometer_mag_failure, rw210), each a Monte Carlo campaign. Writes "
+        "architectures.csv/.md, report.md, one PNG per architecture and summary.png to --out.",
+    )
+    st.add_argument("name", choices=STUDIES, help="the study")
+    st.add_argument("--quick", action="store_true", help=f"{QUICK_RUNS} runs per architecture")
+    st.add_argument(
+        "--runs", type=int, default=None, metavar="N", help=f"runs per architecture (default {DEFAULT_RUNS})"
+    )
+    st.add_argument(
+        "--workers", type=int, default=None, metavar="W", help="worker processes (default: one per core; 1: serial)"
+    )
+    st.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_OUT})"
+    )
+    st.add_argument("--resume", action="store_true", help="continue the study in --out: only missing runs run")
+    st.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time of each run [s] (default: three orbits)",
+    )
+    st.add_argument(
+        "--fail-at",
+        type=float,
+        default=FAIL_AT_S,
+        metavar="S",
+        help=f"time of architecture 4's magnetometer failure [s] (default {FAIL_AT_S:.0f})",
+    )
+    st.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        metavar="TOML",
+        help="the study's scenario (default: studies/orcasat/scenario.toml)",
+    )
+    st.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def main_from_args(args) -> int:
+    """Run the study named by ``args``; 0 on success, 130 when interrupted (resumable)."""
+    from adcs_opt.studies.orcasat import DEFAULT_RUNS, QUICK_RUNS, run_study
+
+    runs = args.runs if args.runs is not None else (QUICK_RUNS if args.quick else DEFAULT_RUNS)
+    if not 1 <= runs <= 10**6:
+        raise ScenarioError("--runs", runs, "must be a whole number of runs between 1 and 10^6")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise ScenarioError("--workers", args.workers, "must be a whole number between 1 and 1024 (1: serial)")
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration < 1e8):
+        raise ScenarioError("--duration", args.duration, "must be a positive number of seconds below 1e8")
+    if not (math.isfinite(args.fail_at) and args.fail_at >= 0):
+        raise ScenarioError("--fail-at", args.fail_at, "must be a time >= 0 s")
+    t0 = time.perf_counter()
+    try:
+        result = run_study(
+            out_dir=args.out,
+            runs=runs,
+            workers=args.workers,
+            resume=args.resume,
+            duration_s=args.duration,
+            scenario_path=args.scenario,
+            fail_at_s=args.fail_at,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt:
+        print(f"adcs-opt: study interrupted; continue it with --resume --out {args.out}")
+        return 130
+    from adcs_opt.studies.orcasat import markdown_table
+
+    print(markdown_table(result.table), end="")
+    wall = time.perf_counter() - t0
+    print(
+        f"wall time {wall:.1f} s; {result.simulated_s:.0f} s simulated in this session, aggregate "
+        f"{result.simulated_s / wall:.0f}x real time; wrote {args.out}"
+    )
+    return 0

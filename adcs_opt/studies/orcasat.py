@@ -1,0 +1,851 @@
+"""The ORCASat architecture study (seed sections 14-17, Tables 3, 4, 5): which ADCS should ORCASat fly.
+
+Five architectures of seed section 17, each run as a Monte Carlo campaign
+(:func:`adcs_opt.sim.montecarlo.run_campaign`) of the study's scenario (``studies/orcasat/scenario.toml``:
+the shipped ORCASat scenario with a ``[montecarlo]`` table dispersing the Table 3 initial rates and
+the noise seeds, and a ``[requirements]`` table):
+
+1. ``baseline``: CubeSense sun sensor + 10 photodiodes + magnetometer + gyro, CubeWheel Small;
+2. ``magnetometer_only``: no sun sensing (the filter fuses the field only);
+3. ``nadir_magnetometer``: the CubeSense nadir sensor along +b3 instead of the sun sensors (TRIAD from the
+   nadir + field pair);
+4. ``nadir_magnetometer_mag_failure``: architecture 3 with the magnetometer stopping at ``fail_at_s``
+   in the nominal phase;
+5. ``rw210``: the baseline with the Hyperion RW210 (catalogue row, values estimated) for the CubeWheel Small.
+
+An architecture is data (:class:`Architecture`): the catalogue part of each sensor table and of the wheel.
+Every sensor's noise figure and power and the wheel's parameters come from the catalogue
+(``adcs_opt/data/components.csv``), never from constants here; the mass difference against the baseline
+is the sum of the catalogue masses of the parts added minus those removed.
+
+Metrics (each run's summary, :mod:`adcs_opt.sim.results`): ``mean_pointing_error_deg`` and
+``mean_estimation_error_deg`` over nominal mode from 1,800 s after the switch to nominal;
+``detumble_time_s`` the first time from which the true rate stays below the detumble threshold;
+``mean_power_W`` the run's mean power drawn from the bus by the ADCS (sensors, actuators, on-board
+computer: ``mean_consumed_power_W``). Per architecture: the mean and the sample standard deviation over
+the completed runs. Outputs: ``architectures.csv`` / ``.md``, ``report.md``, one PNG per architecture
+(a representative run: the one whose estimation error is nearest the campaign's median) and
+``summary.png``; the campaigns in ``<out>/campaigns/<architecture>/`` (resumable).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adcs_opt.scenario.errors import ScenarioError
+from adcs_opt.scenario.sections.requirements import RequirementsConfig
+from adcs_opt.sizing.catalogue import get_part
+
+#: The study's scenario, beside its README and script.
+STUDY_SCENARIO = Path(__file__).resolve().parents[2] / "studies" / "orcasat" / "scenario.toml"
+DEFAULT_OUT = Path("results") / "study_orcasat"
+DEFAULT_RUNS = 10
+QUICK_RUNS = 3
+#: Architecture 4's magnetometer stops at this time [s]: in nominal mode (detumbled and settled by
+#: about 6,000 s in every run), leaving two thirds of the three-orbit run after the failure.
+FAIL_AT_S = 8000.0
+
+#: Metrics of the table: column -> summary field of a run.
+METRICS = {
+    "mean_power_W": "mean_consumed_power_W",
+    "mean_estimation_error_deg": "mean_estimation_error_deg",
+    "mean_pointing_error_deg": "mean_pointing_error_deg",
+    "detumble_time_s": "detumble_time_s",
+}
+COLUMNS = (
+    "architecture",
+    "mass_delta_g",
+    *(c for m in METRICS for c in (m, f"{m}_std")),
+    "runs",
+    "runs_meeting_requirements",
+    "meets_requirements",
+)
+
+#: The seed's figures (Tables 4 and 5; Table 4's OCR'd layout read as three rows, its nadir row
+#: with 0 g, as section 18 states the nadir sensor has the sun sensor's mass and volume). Table 5's
+#: CubeWheel pointing error is garbled ("76 deg"): left out.
+SEED_FIGURES: dict[str, dict[str, float | None]] = {
+    "baseline": {"mass_delta_g": 0.0, "mean_estimation_error_deg": 0.54, "mean_pointing_error_deg": 3.8},
+    "magnetometer_only": {"mass_delta_g": -30.0, "mean_estimation_error_deg": 0.54, "mean_pointing_error_deg": 3.9},
+    "nadir_magnetometer": {"mass_delta_g": 0.0, "mean_estimation_error_deg": 0.80, "mean_pointing_error_deg": 4.1},
+    "nadir_magnetometer_mag_failure": {},
+    "rw210": {
+        "mass_delta_g": -39.0,
+        "mean_power_W": 0.47,
+        "mean_estimation_error_deg": 0.57,
+        "mean_pointing_error_deg": 5.1,
+    },
+}
+#: Table 5's CubeWheel row (the baseline flown in its flywheel comparison).
+SEED_TABLE5_CUBEWHEEL = {"mass_g": 60.0, "mean_power_W": 0.36, "mean_estimation_error_deg": 0.45}
+
+
+@dataclass(frozen=True)
+class Architecture:
+    """One ADCS architecture: catalogue parts by scenario table, and the scenario changes they imply.
+
+    Attributes
+    ----------
+    name, title : identifier (folder and table row) and description.
+    sensors : ``{sensor table: catalogue part}``: the sensors fitted (tables absent here are removed).
+    wheel : the catalogue part of ``[actuators.wheels]``.
+    sensor_tables : extra keys of a sensor table that the base scenario does not have (geometry).
+    magnetometer_fails : the magnetometer stops (``failure_mode = "stop"``) at the study's ``fail_at_s``.
+    """
+
+    name: str
+    title: str
+    sensors: dict[str, str]
+    wheel: str = "cubewheel_small"
+    sensor_tables: dict[str, dict[str, Any]] = field(default_factory=dict)
+    magnetometer_fails: bool = False
+
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """The catalogue parts that differ between architectures (sensors and wheel)."""
+        return (*self.sensors.values(), self.wheel)
+
+
+_COMMON = {"magnetometer": "cubespace_magnetometer", "gyro": "mems_gyro"}
+_NADIR_TABLE = {"nadir": {"period_s": 1.0, "boresight": [0.0, 0.0, 1.0], "fov_deg": 130.0}}
+_SUN = {"fine_sun": "cubesense_sun", "coarse_sun": "photodiodes_10"}
+
+ARCHITECTURES: tuple[Architecture, ...] = (
+    Architecture(
+        "baseline", "sun sensor (CubeSense + 10 photodiodes) + magnetometer, CubeWheel Small", {**_COMMON, **_SUN}
+    ),
+    Architecture("magnetometer_only", "magnetometer only (no sun sensor), CubeWheel Small", dict(_COMMON)),
+    Architecture(
+        "nadir_magnetometer",
+        "CubeSense nadir sensor (+b3) + magnetometer, CubeWheel Small",
+        {**_COMMON, "nadir": "cubesense_nadir"},
+        sensor_tables=_NADIR_TABLE,
+    ),
+    Architecture(
+        "nadir_magnetometer_mag_failure",
+        "nadir sensor + magnetometer, the magnetometer failing in the nominal phase",
+        {**_COMMON, "nadir": "cubesense_nadir"},
+        sensor_tables=_NADIR_TABLE,
+        magnetometer_fails=True,
+    ),
+    Architecture("rw210", "sun sensor + magnetometer, Hyperion RW210", {**_COMMON, **_SUN}, wheel="rw210"),
+)
+ARCHITECTURE_NAMES = tuple(a.name for a in ARCHITECTURES)
+
+
+def architecture(name: str) -> Architecture:
+    """The architecture ``name``."""
+    for a in ARCHITECTURES:
+        if a.name == name:
+            return a
+    raise ScenarioError("architecture", name, f"one of {list(ARCHITECTURE_NAMES)}")
+
+
+# ---------------------------------------------------------------------------------------- scenarios
+def load_study_data(path: str | Path | None = None) -> tuple[dict[str, Any], str]:
+    """The study scenario's TOML table and text (default: ``studies/orcasat/scenario.toml``)."""
+    p = Path(path) if path is not None else STUDY_SCENARIO
+    if not p.is_file():
+        raise ScenarioError(
+            "--scenario",
+            str(p),
+            "the study's scenario is not there (the package is not installed from its source tree): pass "
+            "--scenario with a copy of studies/orcasat/scenario.toml",
+        )
+    text = p.read_text(encoding="utf-8")
+    return tomllib.loads(text), text
+
+
+def architecture_data(base: dict[str, Any], arch: Architecture, *, fail_at_s: float = FAIL_AT_S) -> dict[str, Any]:
+    """The scenario table of ``arch``: the base with its sensors, their catalogue figures, and its wheel.
+
+    Each sensor table of ``arch.sensors`` keeps the base's keys (periods, boresights), takes
+    ``arch.sensor_tables``' keys, and its catalogue part's noise figure (the scenario key named by the
+    part's ``sigma_key``) and ``power_W``; the base's other sensor tables are removed (the wheel
+    tachometer stays with the wheel). The wheel's part is set, and the magnetic LQR's wheel-torque
+    weight is capped at the part's maximum torque.
+    """
+    data = copy.deepcopy(base)
+    sensors = data.setdefault("sensors", {})
+    for table in [t for t in sensors if t != "wheel_tachometer" and t not in arch.sensors]:
+        del sensors[table]
+    for table, part_name in arch.sensors.items():
+        part = get_part(part_name)
+        t = sensors.setdefault(table, {})
+        t.update(copy.deepcopy(arch.sensor_tables.get(table, {})))
+        if part.sigma_key is not None and part.sigma is not None:
+            t[part.sigma_key] = part.sigma
+        if part.power_W is not None:
+            t["power_W"] = part.power_W
+    if arch.magnetometer_fails:
+        sensors["magnetometer"].update(failure_mode="stop", fail_at_s=float(fail_at_s))
+    wheel = get_part(arch.wheel)
+    data["actuators"]["wheels"]["part"] = arch.wheel
+    ctrl = data.get("control", {})
+    if "max_wheel_torque_Nm" in ctrl and wheel.tau_max_Nm is not None:
+        ctrl["max_wheel_torque_Nm"] = min(float(ctrl["max_wheel_torque_Nm"]), wheel.tau_max_Nm)
+    return data
+
+
+def architecture_scenario(base: dict[str, Any], arch: Architecture, *, fail_at_s: float = FAIL_AT_S):
+    """The validated scenario of ``arch`` (named ``orcasat_<architecture>``)."""
+    from adcs_opt.scenario.loader import parse_scenario
+
+    return parse_scenario(architecture_data(base, arch, fail_at_s=fail_at_s), name=f"orcasat_{arch.name}")
+
+
+def mass_delta_g(arch: Architecture, baseline: Architecture = ARCHITECTURES[0]) -> float:
+    """Mass of ``arch`` minus the baseline's [g]: catalogue masses of the parts added minus those removed."""
+    added = [p for p in arch.parts if p not in baseline.parts]
+    removed = [p for p in baseline.parts if p not in arch.parts]
+    total = 0.0
+    for sign, names in ((1.0, added), (-1.0, removed)):
+        for name in names:
+            m = get_part(name).mass_kg
+            if m is None:
+                raise ScenarioError(
+                    "catalogue.mass_kg", name, "the mass difference needs the part's mass: fill it in components.csv"
+                )
+            total += sign * m
+    return round(1000.0 * total, 6)
+
+
+# ---------------------------------------------------------------------------------------- results
+@dataclass
+class ArchitectureResult:
+    """One architecture's campaign: its table row, rows of the runs, the representative run."""
+
+    architecture: Architecture
+    row: dict[str, Any]
+    frame: Any
+    representative: int | None
+    representative_frame: Any = None
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class StudyResult:
+    """The study: one result per architecture, the table, the files written, timings."""
+
+    results: list[ArchitectureResult]
+    table: Any
+    paths: list[Path]
+    wall_time_s: float
+    simulated_s: float
+    interrupted: bool = False
+
+    @property
+    def aggregate_real_time_factor(self) -> float:
+        return self.simulated_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+def _std(v: np.ndarray) -> float:
+    return float(np.std(v, ddof=1)) if v.size > 1 else 0.0
+
+
+def aggregate(arch: Architecture, frame, requirements: RequirementsConfig) -> dict[str, Any]:
+    """The table row of one architecture from its campaign's rows (completed runs only)."""
+    ok = frame[frame["completed"].astype(bool)] if len(frame) else frame
+    row: dict[str, Any] = {"architecture": arch.name, "mass_delta_g": mass_delta_g(arch)}
+    means = {}
+    for col, key in METRICS.items():
+        v = ok[key].to_numpy(dtype=float) if key in ok else np.array([])
+        v = v[np.isfinite(v)]
+        means[col] = float(np.mean(v)) if v.size else float("nan")
+        row[col] = means[col]
+        row[f"{col}_std"] = _std(v) if v.size else float("nan")
+    row["runs"] = int(len(ok))
+    row["runs_meeting_requirements"] = int(sum(requirements.met(r) for r in ok.to_dict("records")))
+    row["meets_requirements"] = bool(len(ok)) and requirements.met(means)
+    return row
+
+
+def representative_index(frame) -> int | None:
+    """The completed run whose mean estimation error is nearest the campaign's median."""
+    ok = frame[frame["completed"].astype(bool)]
+    v = ok["mean_estimation_error_deg"].to_numpy(dtype=float) if "mean_estimation_error_deg" in ok else []
+    if not len(ok) or not np.isfinite(v).any():
+        return None
+    med = float(np.nanmedian(v))
+    return int(ok["run"].to_numpy()[int(np.nanargmin(np.abs(v - med)))])
+
+
+#: Columns of a representative run kept for its figure.
+_TRACE_COLUMNS = (
+    "pointing_error [rad]",
+    "est.error_angle [rad]",
+    "mode [-]",
+    "power_consumed [W]",
+    "mtq.power [W]",
+    "wheels.power [W]",
+    "wheels.speed [rad/s]",
+    "sensor.mag.valid [-]",
+)
+
+
+def representative_run(scenario, index: int, path: Path):
+    """The time series of run ``index`` (rerun from its index alone), cached in ``path``."""
+    import pandas as pd
+
+    if path.is_file():
+        return pd.read_parquet(path)
+    from adcs_opt.sim.engine import run
+    from adcs_opt.sim.montecarlo import dispersed_scenario, draw_run
+    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.setup import build_simulation
+
+    sc, _ = dispersed_scenario(scenario, draw_run(scenario, index))
+    sim = build_simulation(sc)
+    frame = make_result(sim, run(sim)).frame
+    keep = frame[[c for c in _TRACE_COLUMNS if c in frame.columns]].reset_index()
+    tmp = path.with_name(f".{path.name}.tmp")
+    keep.to_parquet(tmp)
+    tmp.replace(path)
+    return keep
+
+
+# ---------------------------------------------------------------------------------------- figures
+_MODE_NAMES = {0: "safe", 1: "detumble", 2: "acquisition", 3: "nominal"}
+
+
+def plot_architecture(res: ArchitectureResult, path: Path, *, requirements: RequirementsConfig, fail_at_s: float):
+    """Pointing and estimation error, mode, power and wheel speed of the representative run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    df = res.representative_frame
+    t = df["t [s]"].to_numpy() / 60.0
+    fig, ax = plt.subplots(4, 1, figsize=(11, 10), sharex=True, gridspec_kw={"height_ratios": [3, 1.2, 2, 2]})
+    deg = 180.0 / np.pi
+    ax[0].semilogy(
+        t, np.clip(df["pointing_error [rad]"] * deg, 1e-3, None), lw=0.8, label="pointing error (truth vs target)"
+    )
+    if "est.error_angle [rad]" in df:
+        ax[0].semilogy(
+            t,
+            np.clip(df["est.error_angle [rad]"] * deg, 1e-3, None),
+            lw=0.8,
+            label="estimation error (filter vs truth)",
+        )
+    ax[0].axhline(
+        requirements.max_mean_pointing_error_deg, color="C0", ls="--", lw=1, label="pointing requirement (mean)"
+    )
+    ax[0].axhline(
+        requirements.max_mean_estimation_error_deg, color="C1", ls="--", lw=1, label="estimation requirement (mean)"
+    )
+    ax[0].set_ylim(1e-2, 200)
+    ax[0].set_ylabel("error [deg]")
+    mode = df["mode [-]"].to_numpy()
+    ax[1].step(t, mode, where="post", color="k", lw=1)
+    ax[1].set_yticks(list(_MODE_NAMES), list(_MODE_NAMES.values()))
+    ax[1].set_ylim(-0.3, 3.3)
+    ax[1].set_ylabel("mode")
+    ax[2].plot(t, df["power_consumed [W]"], lw=0.8, label="ADCS bus (sensors, actuators, OBC)")
+    for col, label in (("mtq.power [W]", "magnetorquers"), ("wheels.power [W]", "wheel")):
+        if col in df:
+            ax[2].plot(t, df[col], lw=0.8, label=label)
+    ax[2].set_ylabel("power [W]")
+    ax[3].plot(t, df["wheels.speed [rad/s]"] * 30.0 / np.pi, lw=0.8, color="C3")
+    ax[3].set_ylabel("wheel speed [rpm]")
+    ax[3].set_xlabel("time [min]")
+    row = res.row
+    marks = []
+    nominal = np.flatnonzero(mode == 3)
+    if nominal.size:
+        marks.append((t[nominal[0]], "nominal", "g"))
+        marks.append((t[nominal[0]] + 30.0, "metrics from", "0.4"))
+    if res.architecture.magnetometer_fails:
+        marks.append((fail_at_s / 60.0, "magnetometer fails", "r"))
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+        for x, _, c in marks:
+            a.axvline(x, color=c, lw=1, ls=":")
+    for x, label, c in marks:
+        ax[0].text(x, 120, f" {label}", color=c, fontsize=8, va="top")
+    ax[0].legend(loc="lower left", fontsize=8, ncol=2)
+    ax[2].legend(loc="upper right", fontsize=8)
+    fig.suptitle(
+        f"{res.architecture.name}: {res.architecture.title}\nrun {res.representative} of {row['runs']} "
+        f"(median estimation error); campaign means: pointing {row['mean_pointing_error_deg']:.2f} deg, "
+        f"estimation {row['mean_estimation_error_deg']:.2f} deg, power {row['mean_power_W']:.3f} W",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_summary(table, path: Path, *, requirements: RequirementsConfig):
+    """The architectures side by side: the four metrics with their standard deviations as error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    short = {
+        "baseline": "baseline",
+        "magnetometer_only": "magnetometer\nonly",
+        "nadir_magnetometer": "nadir +\nmagnetometer",
+        "nadir_magnetometer_mag_failure": "nadir + mag.,\nmag. fails",
+        "rw210": "RW210\nwheel",
+    }
+    labels = [
+        f"{i + 1}. {short.get(n, n)}\n({m:+.0f} g)"
+        for i, (n, m) in enumerate(zip(table["architecture"], table["mass_delta_g"]))
+    ]
+    x = np.arange(len(table))
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9))
+    panels = (
+        ("mean_pointing_error_deg", "mean pointing error [deg] (log)", requirements.max_mean_pointing_error_deg),
+        ("mean_estimation_error_deg", "mean estimation error [deg] (log)", requirements.max_mean_estimation_error_deg),
+        ("mean_power_W", "mean ADCS power [W]", None),
+        ("detumble_time_s", "detumble time [min]", None),
+    )
+    for a, (col, label, limit) in zip(axes.ravel(), panels):
+        scale = 1.0 / 60.0 if col == "detumble_time_s" else 1.0
+        v = table[col].to_numpy(float) * scale
+        e = table[f"{col}_std"].to_numpy(float) * scale
+        log = limit is not None
+        lower = np.minimum(e, 0.9 * v) if log else e  # a log axis cannot show a bar below zero
+        a.bar(x, v, yerr=[lower, e], capsize=5, color=[f"C{i}" for i in x])
+        for xi, vi in zip(x, v):
+            a.annotate(
+                f"{vi:.2f}" if vi < 100 else f"{vi:.0f}",
+                (xi, vi),
+                textcoords="offset points",
+                xytext=(6, 3),
+                fontsize=8,
+            )
+        if log:
+            a.set_yscale("log")
+            a.axhline(limit, color="r", ls="--", lw=1, label=f"requirement ({limit:g} deg)")
+            a.legend(fontsize=8, loc="upper left")
+        a.set_xticks(x, labels, fontsize=8)
+        a.set_ylabel(label)
+        a.grid(True, axis="y", which="both", alpha=0.3)
+    n_min, n_max = int(table["runs"].min()), int(table["runs"].max())
+    fig.suptitle(
+        "ORCASat architectures (seed section 17): campaign mean, error bars +- 1 standard deviation over "
+        + (f"{n_min} runs each" if n_min == n_max else f"{n_min}-{n_max} runs each"),
+        fontsize=11,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------- tables, report
+def _fmt(v, digits=2):
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return f"{v:.{digits}f}"
+
+
+def markdown_table(table) -> str:
+    """The architectures table as Markdown (value +- standard deviation)."""
+    head = (
+        "| architecture | mass delta [g] | mean power [W] | mean estimation error [deg] | mean pointing error [deg] "
+        "| detumble time [s] | runs | runs meeting | meets requirements |\n|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in table.to_dict("records"):
+        cells = [
+            r["architecture"],
+            f"{r['mass_delta_g']:+.0f}",
+            f"{r['mean_power_W']:.3f} +- {r['mean_power_W_std']:.3f}",
+            f"{r['mean_estimation_error_deg']:.2f} +- {r['mean_estimation_error_deg_std']:.2f}",
+            f"{r['mean_pointing_error_deg']:.2f} +- {r['mean_pointing_error_deg_std']:.2f}",
+            f"{r['detumble_time_s']:.0f} +- {r['detumble_time_s_std']:.0f}",
+            str(r["runs"]),
+            str(r["runs_meeting_requirements"]),
+            "yes" if r["meets_requirements"] else "no",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
+
+
+def _compare(a: dict, b: dict, key: str) -> tuple[float, float, str]:
+    """``(difference a - b, its combined 1-sigma, "larger" | "smaller" | "the same within the scatter")``."""
+    d = a[key] - b[key]
+    s = math.hypot(a[f"{key}_std"], b[f"{key}_std"]) / math.sqrt(max(min(a["runs"], b["runs"]), 1))
+    word = "the same within the scatter" if abs(d) <= 2 * s else ("larger" if d > 0 else "smaller")
+    return d, s, word
+
+
+def report_text(
+    table,
+    *,
+    runs: int,
+    duration_s: float,
+    fail_at_s: float,
+    requirements: RequirementsConfig,
+    timings: dict[str, float],
+    representative_post_failure: dict[str, float] | None = None,
+) -> str:
+    """``report.md``: the table beside the seed's Tables 4 and 5, and the reason for every trend."""
+    rows = {r["architecture"]: r for r in table.to_dict("records")}
+    b = rows["baseline"]
+    rw = get_part("rw210")
+    cw = get_part("cubewheel_small")
+    out = [
+        "# ORCASat architecture study (seed sections 14-17)\n",
+        f"Produced by `adcs-opt study orcasat`: {runs} runs per architecture, {duration_s:.0f} s each "
+        f"({duration_s / 5554.0:.1f} orbits), wall time {timings['wall_time_s']:.0f} s, aggregate "
+        f"{timings['aggregate_real_time_factor']:.0f}x real time.\n",
+        "**Campaigns.** Every architecture flies the study's scenario (`studies/orcasat/scenario.toml`: the "
+        "shipped ORCASat scenario). Run *i* of every architecture starts from the Table 3 rates "
+        "(0.2 rad/s = 11.46 deg/s per axis) plus a truncated-normal offset per axis (sigma 2 deg/s, bounds "
+        "+-5 deg/s) and has its own noise seed (sensor noise, gyro turn-on bias, filter prior); the same *i* "
+        "draws the same values in every architecture, so the architectures are compared on the same "
+        "initial conditions.\n",
+        "**Metrics.** `mean_pointing_error_deg`: the angle between the true body frame and the nadir target, "
+        "averaged over nominal mode from 1,800 s after the switch to nominal; `mean_estimation_error_deg`: "
+        "the filter's attitude error against the truth over the same interval; `detumble_time_s`: the first "
+        "time from which the true rate stays below 0.5 deg/s; `mean_power_W`: the run's mean power drawn "
+        "by the ADCS from the bus (sensors, actuators, on-board computer). Each cell: mean +- sample "
+        "standard deviation over the runs. Requirements (assumed; the seed states none): mean pointing "
+        f"error <= {requirements.max_mean_pointing_error_deg:g} deg and mean estimation error <= "
+        f"{requirements.max_mean_estimation_error_deg:g} deg; `meets requirements` is judged on the "
+        "campaign means, `runs meeting` counts the runs that meet both.\n",
+        "## Results\n",
+        markdown_table(table),
+        "\n## Beside the seed's Tables 4 and 5\n",
+        "| architecture | mass delta [g] here / seed | mean estimation error [deg] here / seed | mean pointing "
+        "error [deg] here / seed | mean power [W] here / seed |\n|---|---|---|---|---|",
+    ]
+    for name, r in rows.items():
+        s = SEED_FIGURES.get(name, {})
+        seed_power = s.get("mean_power_W")
+        if name == "baseline":
+            seed_power = SEED_TABLE5_CUBEWHEEL["mean_power_W"]
+
+        def cell(v, sv, d=2):
+            return f"{v:.{d}f} / {'-' if sv is None else f'{sv:.{d}f}'}"
+
+        seed_mass = "-" if s.get("mass_delta_g") is None else f"{s['mass_delta_g']:+.0f}"
+        out.append(
+            f"| {name} | {r['mass_delta_g']:+.0f} / {seed_mass} "
+            f"| {cell(r['mean_estimation_error_deg'], s.get('mean_estimation_error_deg'))} "
+            f"| {cell(r['mean_pointing_error_deg'], s.get('mean_pointing_error_deg'))} "
+            f"| {cell(r['mean_power_W'], seed_power, 3)} |"
+        )
+    out.append(
+        "\nSeed Table 4 (OCR'd, read as three rows: sun sensor + magnetometer 0 g, 0.54 deg, 3.8 deg; "
+        "magnetometer only -30 g, 0.54 deg, 3.9 deg; Earth sensor + magnetometer 0 g, 0.80 deg, 4.1 deg) has "
+        "no row for the magnetometer failure (section 17.1 only says the requirements are still met). Seed "
+        "Table 5: CubeWheel 60 g, 0.36 W, 0.45 deg (its pointing figure is garbled); RW210 21 g, 0.47 W, "
+        "0.57 deg, 5.1 deg. The seed's runs differ from these (its AEKF against this MEKF, its LQR and power "
+        "accounting are not given in enough detail to reproduce), so the comparison is of trends.\n"
+    )
+    out.append("## Trends, architecture by architecture\n")
+
+    m = rows["magnetometer_only"]
+    de, se, we = _compare(m, b, "mean_estimation_error_deg")
+    dp, _, wp = _compare(m, b, "mean_pointing_error_deg")
+    out.append(
+        f"**2. magnetometer_only** ({m['mass_delta_g']:+.0f} g: the CubeSense's 30 g; the photodiodes count "
+        f"0 g). Estimation error {m['mean_estimation_error_deg']:.2f} deg against {b['mean_estimation_error_deg']:.2f} "
+        f"deg ({de:+.2f} +- {se:.2f} deg: {we}); pointing {dp:+.2f} deg ({wp}). "
+        + (
+            "The sun sensor does not measurably improve the estimate, as the seed found (0.54 deg both). "
+            if we == "the same within the scatter"
+            else (
+                "Without the sun the estimate is worse, where the seed found no difference. "
+                if de > 0
+                else "Without the sun the estimate is better, where the seed found no difference. "
+            )
+        )
+        + "Why: in nominal mode the MEKF fuses the field vector every second and propagates with the gyro; the "
+        "attitude about the field direction is unobservable at one instant but becomes observable as the "
+        "field direction turns in the body frame along the orbit (by roughly twice the orbit angle at this "
+        "inclination), and the gyro carries the estimate between those geometries with its bias estimated. "
+        "The sun vector is only available in sunlight (about 60 % of the orbit) and adds a second direction "
+        "whose information mostly duplicates what the field's rotation already gives over minutes; the "
+        "filter's error is dominated by the gyro noise and the magnetometer's 50 nT (about 0.07 deg on a "
+        "40 uT field) either way. Without static determination the filter cannot be started by TRIAD: it "
+        "starts at t = 0 from the truth perturbed by its 20 deg prior (the simulator's stand-in for a "
+        "magnetometer-only initialisation) and converges during the detumble. Pointing follows estimation: "
+        "the magnetic LQR's error is set by its torque authority, not the sensors.\n"
+    )
+    n = rows["nadir_magnetometer"]
+    de, se, we = _compare(n, b, "mean_estimation_error_deg")
+    dp, _, wp = _compare(n, b, "mean_pointing_error_deg")
+    nadir = get_part("cubesense_nadir")
+    out.append(
+        f"**3. nadir_magnetometer** ({n['mass_delta_g']:+.0f} g: the nadir sensor has the sun sensor's 30 g, seed "
+        f"section 18). Estimation error {n['mean_estimation_error_deg']:.2f} deg ({de:+.2f} +- {se:.2f} deg "
+        f"against the baseline: {we}); pointing {dp:+.2f} deg ({wp}). "
+        + (
+            "The seed found the nadir sensor's error larger (0.80 against 0.54 deg), and so does this study. "
+            if we == "larger"
+            else "The seed found the nadir sensor's error larger (0.80 against 0.54 deg); this study does not. "
+        )
+        + f"Why: the catalogue's nadir sensor has the same 1-sigma noise as the sun sensor ({nadir.sigma:g} deg "
+        "per axis, both model estimates), its known horizon offsets are removed exactly, and when the "
+        "spacecraft points nadir it sees the Earth all orbit long, eclipse included, where the sun sensor is "
+        "blind for 40 % of the orbit; so here the second direction is at least as good as the sun's. A "
+        "real horizon sensor's error is larger: the horizon's height varies with season, latitude and "
+        "atmosphere (tens of km, i.e. 0.1-0.5 deg at 500 km), which the seed's model may carry and this one "
+        "does not; with that error the nadir update would pull the estimate and its error would rise towards "
+        "the seed's. The nadir direction is also nearly perpendicular to the field only at high latitudes; "
+        "near the magnetic equator the field lies close to the orbit plane, and nadir and field stay well "
+        "apart, so TRIAD is always valid.\n"
+    )
+    f = rows["nadir_magnetometer_mag_failure"]
+    de, se, we = _compare(f, n, "mean_estimation_error_deg")
+    dp, sp, wp = _compare(f, n, "mean_pointing_error_deg")
+    post = ""
+    if representative_post_failure:
+        post = (
+            f" In the representative run, after the failure the pointing error averages "
+            f"{representative_post_failure['pointing_deg']:.2f} deg and the estimation error "
+            f"{representative_post_failure['estimation_deg']:.2f} deg."
+        )
+    out.append(
+        f"**4. nadir_magnetometer_mag_failure** (the magnetometer stops at {fail_at_s:.0f} s, in nominal mode). "
+        f"Estimation error {f['mean_estimation_error_deg']:.2f} deg ({de:+.2f} deg against architecture 3: {we}); "
+        f"pointing {f['mean_pointing_error_deg']:.2f} deg ({dp:+.2f} +- {sp:.2f} deg: {wp}); requirements "
+        f"{'met' if f['meets_requirements'] else 'not met'} on the campaign means.{post} "
+        + (
+            "As the seed found, the nadir architecture keeps the requirements after the magnetometer fails. "
+            if f["meets_requirements"]
+            else "The seed says the nadir architecture still meets the requirements after the failure; "
+            "here it does not. "
+        )
+        + "Why: after the failure the MEKF has the nadir vector and the gyro; the attitude about nadir (yaw) is "
+        "unobservable at one instant, but the nadir direction turns through 360 deg per orbit in inertial "
+        "space, so with the gyro the full attitude stays observable, with a slowly growing yaw error between "
+        "geometries. Control suffers more: ORCASat's magnetic LQR evaluates its gain at the measured field, so "
+        "with the magnetometer's output at zero the torquers command nothing and only the Y wheel acts (pitch "
+        "control); roll and yaw are held only by the wheel's momentum bias (gyroscopic stiffness about the "
+        "orbit normal) against the disturbances. A flight version would switch the LQR to the on-board field "
+        "model rotated by the estimate (the study flies the scenario's software unchanged).\n"
+    )
+    r5 = rows["rw210"]
+    de, se, we = _compare(r5, b, "mean_estimation_error_deg")
+    dp, sp, wp = _compare(r5, b, "mean_pointing_error_deg")
+    dw, sw, ww = _compare(r5, b, "mean_power_W")
+    h_ratio = rw.h_max_Nms / cw.h_max_Nms
+    out.append(
+        f"**5. rw210** ({r5['mass_delta_g']:+.0f} g: 21 g against 60 g, Table 5). Mean power "
+        f"{r5['mean_power_W']:.3f} W against {b['mean_power_W']:.3f} W ({dw:+.3f} +- {sw:.3f} W: {ww}); pointing "
+        f"{r5['mean_pointing_error_deg']:.2f} deg ({dp:+.2f} +- {sp:.2f} deg: {wp}); estimation {de:+.2f} deg ({we}). "
+        "The RW210's momentum capacity, torque and powers are **estimated** (catalogue row `rw210`, column "
+        "`estimated`; method in its source column and adcs_opt/data/SOURCES.md): geometric similarity with "
+        "the CubeWheel Small at equal density and maximum speed, mass ratio r = 0.35: momentum x r^(5/3) "
+        f"({rw.h_max_Nms * 1e3:.3f} against {cw.h_max_Nms * 1e3:.2f} mN m s), torque x r ({rw.tau_max_Nm * 1e3:.4f} "
+        f"against {cw.tau_max_Nm * 1e3:.2f} mN m), idle power equal ({rw.idle_power_W:g} W, the drive "
+        f"electronics), peak power {rw.peak_power_W:g} W. At the same -3000 rpm bias the small wheel stores "
+        f"{h_ratio:.2f} of the CubeWheel's momentum, so its gyroscopic stiffness against roll/yaw disturbances "
+        "is that much smaller and its torque limit caps the pitch loop (the LQR's wheel-torque weight is set to "
+        "the part's maximum torque); the magnetorquers take over more of the work. "
+        + (
+            "The power rises, as in the seed (0.36 -> 0.47 W): the torquers, which draw far more than the wheel "
+            "for a given correction, work harder for the weaker wheel. "
+            if dw > 0
+            else "The power does not rise here, unlike the seed (0.36 -> 0.47 W): with the idle power equal and the "
+            "rotor lighter, the wheel draws no more, and the torquers' extra work is small; the seed's rise would "
+            "need the RW210's real electrical figures (replace the estimated row). "
+        )
+        + (
+            "Pointing degrades, as the seed's does (5.1 deg). "
+            if dp > 0 and wp == "larger"
+            else "Pointing does not degrade beyond the scatter, whereas the seed's reaches 5.1 deg. "
+        )
+        + "\n"
+    )
+    out.append(
+        "## Which architecture\n\n"
+        + ", ".join(f"{k}: {'meets' if v['meets_requirements'] else 'misses'}" for k, v in rows.items())
+        + ". The lightest architecture that meets the requirements on its campaign means is "
+        + (
+            min((v for v in rows.values() if v["meets_requirements"]), key=lambda v: v["mass_delta_g"])["architecture"]
+            if any(v["meets_requirements"] for v in rows.values())
+            else "none"
+        )
+        + "; the nadir sensor buys redundancy against a magnetometer failure for the sun sensor's mass "
+        "(architecture 4 shows what that redundancy is worth with the flight software as it stands).\n"
+    )
+    return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------------------------- the study
+def run_study(
+    *,
+    out_dir: str | Path = DEFAULT_OUT,
+    runs: int = DEFAULT_RUNS,
+    workers: int | None = None,
+    resume: bool = False,
+    duration_s: float | None = None,
+    scenario_path: str | Path | None = None,
+    fail_at_s: float = FAIL_AT_S,
+    architectures: tuple[str, ...] = ARCHITECTURE_NAMES,
+    progress: bool = False,
+    log=print,
+) -> StudyResult:
+    """Run every architecture's campaign into ``out_dir`` and write the table, report and figures.
+
+    Parameters
+    ----------
+    runs : runs per architecture.
+    workers : 1: serial in this process; W > 1: one ``distributed.LocalCluster`` of W workers shared by
+        every campaign (default: one per core).
+    resume : continue the campaigns in ``out_dir`` (only missing runs run).
+    duration_s : simulated time of every run (default: the scenario's three orbits).
+    fail_at_s : the time architecture 4's magnetometer stops [s].
+    """
+    import pandas as pd
+
+    from adcs_opt.scenario.sections.montecarlo import MonteCarloConfig
+    from adcs_opt.sim.montecarlo import completed_indices, default_workers, run_campaign, with_duration
+
+    t0 = time.perf_counter()
+    base, _ = load_study_data(scenario_path)
+    out = Path(out_dir)
+    workers = default_workers() if workers is None else workers
+    if not isinstance(runs, int) or runs < 1:
+        raise ScenarioError("--runs", runs, "must be a whole number of runs >= 1")
+    archs = [architecture(n) for n in architectures]
+    scenarios = {a.name: architecture_scenario(base, a, fail_at_s=fail_at_s) for a in archs}
+    requirements = next(iter(scenarios.values())).sections.get("requirements", RequirementsConfig())
+    if not isinstance(next(iter(scenarios.values())).sections.get("montecarlo"), MonteCarloConfig):
+        log("note: the study scenario has no [montecarlo] table: runs differ by their noise seeds only")
+    duration = duration_s if duration_s is not None else next(iter(scenarios.values())).simulation.duration_s
+    if fail_at_s >= duration:
+        log(f"note: the magnetometer failure at {fail_at_s:.0f} s lies beyond the {duration:.0f} s run")
+    cluster = client = None
+    scheduler = None
+    results: list[ArchitectureResult] = []
+    interrupted = False
+    try:
+        if workers > 1:
+            import logging
+
+            from distributed import Client, LocalCluster
+
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster)
+            scheduler = cluster.scheduler_address
+        for a in archs:
+            sc = scenarios[a.name]
+            text = json.dumps(architecture_data(base, a, fail_at_s=fail_at_s), sort_keys=True, default=str)
+            camp = out / "campaigns" / a.name
+            t_a = time.perf_counter()
+            before = completed_indices(camp)
+            res = run_campaign(
+                sc,
+                runs,
+                camp,
+                workers=1 if scheduler is None else workers,
+                scheduler=scheduler,
+                resume=resume,
+                progress=progress,
+                source_text=text,
+                duration_s=duration_s,
+            )
+            row = aggregate(a, res.frame, requirements)
+            log(
+                f"{a.name}: {row['runs']} runs in {time.perf_counter() - t_a:.1f} s; pointing "
+                f"{row['mean_pointing_error_deg']:.2f} deg, estimation {row['mean_estimation_error_deg']:.2f} deg, "
+                f"power {row['mean_power_W']:.3f} W"
+            )
+            new = res.frame[~res.frame["run"].isin(before)] if len(res.frame) else res.frame
+            summary = {
+                **res.summary,
+                "new_runs": int(len(new)),
+                "new_simulated_s": float(new["simulated_s"].fillna(0).sum()) if "simulated_s" in new else 0.0,
+            }
+            results.append(ArchitectureResult(a, row, res.frame, representative_index(res.frame), summary=summary))
+            if res.interrupted:
+                interrupted = True
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        for part in (client, cluster):
+            if part is not None:
+                try:
+                    part.close()
+                except (OSError, RuntimeError, TimeoutError):
+                    pass
+    if interrupted:
+        raise KeyboardInterrupt
+    paths: list[Path] = []
+    post_failure = None
+    for res in results:
+        if res.representative is None:
+            continue
+        sc = with_duration(scenarios[res.architecture.name], duration_s)
+        res.representative_frame = representative_run(
+            sc,
+            res.representative,
+            out / "campaigns" / res.architecture.name / f"representative-run-{res.representative:07d}.parquet",
+        )
+        paths.append(
+            plot_architecture(res, out / f"{res.architecture.name}.png", requirements=requirements, fail_at_s=fail_at_s)
+        )
+        if res.architecture.magnetometer_fails:
+            df = res.representative_frame
+            after = (df["t [s]"] >= fail_at_s) & (df["mode [-]"] == 3)
+            if after.any():
+                post_failure = {
+                    "pointing_deg": float(np.rad2deg(df.loc[after, "pointing_error [rad]"]).mean()),
+                    "estimation_deg": float(np.rad2deg(df.loc[after, "est.error_angle [rad]"]).mean()),
+                }
+    table = pd.DataFrame([r.row for r in results], columns=list(COLUMNS))
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "architectures.csv", index=False)
+    (out / "architectures.md").write_text(markdown_table(table), encoding="utf-8")
+    paths += [out / "architectures.csv", out / "architectures.md"]
+    paths.append(plot_summary(table, out / "summary.png", requirements=requirements))
+    # This session's runs over this session's wall time (a resumed study counts only what it ran).
+    simulated = float(sum(r.summary["new_simulated_s"] for r in results))
+    wall = time.perf_counter() - t0
+    timings = {"wall_time_s": wall, "aggregate_real_time_factor": simulated / wall if wall > 0 else float("nan")}
+    (out / "report.md").write_text(
+        report_text(
+            table,
+            runs=runs,
+            duration_s=duration,
+            fail_at_s=fail_at_s,
+            requirements=requirements,
+            timings=timings,
+            representative_post_failure=post_failure,
+        ),
+        encoding="utf-8",
+    )
+    paths.append(out / "report.md")
+    study = {
+        "runs_per_architecture": runs,
+        "runs_this_session": {r.architecture.name: r.summary["new_runs"] for r in results},
+        "duration_s": duration,
+        "fail_at_s": fail_at_s,
+        "workers": workers,
+        "simulated_s": simulated,
+        **timings,
+        "architectures": table.to_dict("records"),
+    }
+    (out / "study.json").write_text(json.dumps(study, indent=2, default=str), encoding="utf-8")
+    paths.append(out / "study.json")
+    return StudyResult(results, table, paths, wall_time_s=wall, simulated_s=simulated)
