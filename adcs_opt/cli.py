@@ -82,9 +82,6 @@ def _parser() -> argparse.ArgumentParser:
     from adcs_opt.studies.command import add_study_parser
 
     add_study_parser(sub)
-    from adcs_opt.studies.command import add_study_parser
-
-    add_study_parser(sub)
 
     sc = sub.add_parser("scenario", help="list or print the shipped scenarios", description="Shipped scenarios.")
     sc_sub = sc.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
@@ -269,10 +266,6 @@ def _dispatch(args) -> int:
             return _montecarlo(args)
         if args.command == "codegen":
             return _codegen(args)
-        if args.command == "study":
-            from adcs_opt.studies.command import main_from_args as study_main
-
-            return study_main(args)
         if args.command == "study":
             from adcs_opt.studies.command import main_from_args as study_main
 
