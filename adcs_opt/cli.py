@@ -224,6 +224,12 @@ def _simulate(args) -> int:
     ):
         if key in summary:
             print(f"  {key} = {summary[key]:.4g}")
+    if stop.signum is not None and not raw.stopped:  # the signal came after the last chunk, while writing
+        print(
+            f"adcs-opt: {stop.reason()} while writing; the run had completed and was written to {out}",
+            file=sys.stderr,
+        )
+        return stop.exit_status
     if raw.stopped:
         print(
             f"adcs-opt: {raw.stopped} at t = {summary['simulated_s']:.0f} s; the {raw.n_rows:,} rows computed so far "
