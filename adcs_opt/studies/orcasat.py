@@ -721,6 +721,10 @@ def run_study(
     if not isinstance(runs, int) or runs < 1:
         raise ScenarioError("--runs", runs, "must be a whole number of runs >= 1")
     archs = [architecture(n) for n in architectures]
+    if not resume and any(completed_indices(out / "campaigns" / a.name) for a in archs):
+        raise ScenarioError(
+            "--out", str(out), "holds a study already: pass --resume to continue it, or choose another folder"
+        )
     scenarios = {a.name: architecture_scenario(base, a, fail_at_s=fail_at_s) for a in archs}
     requirements = next(iter(scenarios.values())).sections.get("requirements", RequirementsConfig())
     if not isinstance(next(iter(scenarios.values())).sections.get("montecarlo"), MonteCarloConfig):
