@@ -355,6 +355,13 @@ def _prefixed(comp: PlantComponent, signals: Sequence[Signal]) -> tuple[Signal, 
     return tuple(Signal(f"{comp.name}.{s.name}", s.size, s.unit, s.labels, s.noise) for s in signals)
 
 
+def plant_initial_state(components: Sequence[PlantComponent], *, q0_BI, omega0_BI_B) -> np.ndarray:
+    """``x0 = [q0_BI, omega0_BI_B, each component's initial state]`` (the component states that are
+    defined in inertial space, such as absolute wheel momenta, take the initial body rate)."""
+    w0 = np.asarray(omega0_BI_B, float)
+    return np.concatenate([np.asarray(q0_BI, float), w0] + [c.initial_state(omega0_BI_B=w0) for c in components])
+
+
 def build_plant(
     components: Sequence[PlantComponent],
     *,
@@ -477,10 +484,7 @@ def build_plant(
         if f.has_free():
             raise ValueError(f"plant Function {f.name()} has free symbols: {f.get_free()}")
 
-    x0 = np.concatenate(
-        [np.asarray(q0_BI, float), np.asarray(omega0_BI_B, float)]
-        + [c.initial_state(omega0_BI_B=np.asarray(omega0_BI_B, float)) for c in components]
-    )
+    x0 = plant_initial_state(components, q0_BI=q0_BI, omega0_BI_B=omega0_BI_B)
     p0 = np.concatenate([inertia_to_vector(J_B)] + [c.parameter_values() for c in components])
     return Plant(
         dynamics=dynamics,

@@ -96,6 +96,19 @@ class Simulation:
     #: ``(t, x_fsw, y) -> (x_fsw_next, u, logs)`` run in place of the flight-software Function (software in the
     #: loop: :func:`adcs_opt.codegen.sil.sil_flight_software`); the run then takes the reference path
     flight_software_library: Callable | None = None
+    #: what runs of the same structure reuse (the closed loop, its native library, the environment knots):
+    #: shared by the copies ``dataclasses.replace`` makes (campaigns change the initial state and seed
+    #: only), each entry checked against the objects it was built from
+    reuse: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def reused(self, name: str, sources: tuple, build: Callable):
+        """``build()`` once for the objects ``sources`` (by identity), then from :attr:`reuse`."""
+        entry = self.reuse.get(name)
+        if entry is not None and len(entry[0]) == len(sources) and all(a is b for a, b in zip(entry[0], sources)):
+            return entry[1]
+        value = build()
+        self.reuse[name] = (sources, value)
+        return value
 
     def loop(self) -> ClosedLoop:
         return ClosedLoop(
@@ -180,7 +193,8 @@ def run(
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration_s = {duration!r}; must be a positive number of seconds")
     t_build = time.perf_counter()
-    loop = sim.loop()
+    structure = (sim.plant.dynamics, sim.plant.outputs, sim.flight_software, sim.sensors, sim.step_s, sim.obc_period_s)
+    loop = sim.reused("loop", structure + (sim.gyro_bias_state,), sim.loop)
     T = sim.obc_period_s
     n_ticks = max(1, int(np.ceil(duration / T - 1e-9)))
     log_every = max(1, int(round(sim.log_period_s / T)))
@@ -191,9 +205,11 @@ def run(
 
     rng = np.random.default_rng(sim.seed)
     acc = _initial_accumulator(sim, loop, rng)
-    env_source = environment_source(sim)
+    env_source = sim.reused(
+        "environment", (sim.orbit, sim.environment, sim.environment_step_s, sim.step_s), lambda: environment_source(sim)
+    )
     if engine == "compiled":
-        chunk_fn = _compiled_loop(loop, sim.compile)
+        chunk_fn = sim.reused("compiled_loop", (loop, sim.compile), lambda: _compiled_loop(loop, sim.compile))
         stepper = None
     else:
         stepper = _ReferenceStepper(loop, sim.compile, sim.flight_software_library)

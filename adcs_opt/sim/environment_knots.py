@@ -57,6 +57,8 @@ class EnvironmentKnots:
         self.knots_per_segment = max(2, int(round(segment_s / self.step_s)))
         self._segments: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self._next = 0  #: first segment not computed yet (segments are computed in order)
+        #: segments kept behind the latest (40 x 3000 s: a run of that length reuses them all, ~30 MB)
+        self.keep_segments = 40
 
     def _segment(self, j: int):
         if j not in self._segments:
@@ -70,7 +72,7 @@ class EnvironmentKnots:
                 env = np.asarray(self.environment(tk, r, v), dtype=float)
                 self._segments[m] = (tk, r, v, env)
                 self._next = m + 1
-            for old in [k for k in self._segments if k < j - 1]:
+            for old in [k for k in self._segments if k < j - self.keep_segments]:
                 del self._segments[old]  # memory stays bounded on long runs
         return self._segments[j]
 

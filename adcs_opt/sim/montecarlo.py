@@ -203,11 +203,38 @@ def _plain(v: Any) -> Any:
     return v
 
 
+#: Simulations built in this process, by structure (what a run changes beyond its initial conditions and
+#: seed): the runs of a campaign that disperse only those reuse the built plant, flight software, compiled
+#: loop and environment (:func:`adcs_opt.sim.setup.with_initial_conditions`). A few entries at most.
+_BUILT: dict[str, Any] = {}
+_BUILT_MAX = 4
+
+
+def _structure_key(scenario: Scenario) -> str:
+    """Everything a built simulation depends on except ``[initial_state]`` and the seed."""
+    sim_cfg = dataclasses.replace(scenario.simulation, seed=0)
+    return repr((scenario.name, scenario.orbit, sim_cfg, scenario.spacecraft, scenario.sections))
+
+
+def simulation_for(scenario: Scenario):
+    """A built simulation of ``scenario``: a reused one of the same structure with this scenario's
+    initial conditions and seed, or a new build (identical results either way: tested)."""
+    from adcs_opt.sim.setup import build_simulation, with_initial_conditions
+
+    key = _structure_key(scenario)
+    base = _BUILT.get(key)
+    if base is None:
+        base = build_simulation(scenario)
+        if len(_BUILT) >= _BUILT_MAX:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = base
+    return with_initial_conditions(base, scenario)
+
+
 def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
     """Run ``index`` of the campaign over ``scenario``: its row (never raises for a failing run)."""
     from adcs_opt.sim.engine import run
     from adcs_opt.sim.results import make_result
-    from adcs_opt.sim.setup import build_simulation
 
     t0 = time.perf_counter()
     draw = draw_run(scenario, index)
@@ -216,7 +243,7 @@ def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
     try:
         run_scenario, values = dispersed_scenario(scenario, draw)
         row.update(values)
-        sim = build_simulation(run_scenario)
+        sim = simulation_for(run_scenario)
         raw = run(sim)
         result = make_result(sim, raw)
         row.update({k: _plain(v) for k, v in result.summary.iloc[0].items()})

@@ -171,6 +171,22 @@ def build_simulation(scenario: Scenario, *, compile: bool = True, engine: str = 
     )
 
 
+def with_initial_conditions(sim: Simulation, scenario: Scenario) -> Simulation:
+    """``sim`` (built for a scenario of the same structure) with the initial attitude, body rate and
+    seed of ``scenario``: no rebuilding, the compiled loop and the environment are reused. The flight
+    software, sensors and plant must be those ``scenario`` would build (only ``[initial_state]`` and
+    ``simulation.seed`` differ); campaigns use it for dispersions of the initial conditions."""
+    import dataclasses
+
+    from adcs_opt.models.plant import plant_initial_state
+
+    r0, v0 = sim.r0_I, sim.v0_I
+    x0 = plant_initial_state(
+        sim.plant.components, q0_BI=initial_q_BI(scenario, r0, v0), omega0_BI_B=scenario.initial_state.omega_BI_B
+    )
+    return dataclasses.replace(sim, plant=dataclasses.replace(sim.plant, x0=x0), seed=scenario.simulation.seed)
+
+
 def _gyro_bias_state(fsw: FlightSoftware, layouts) -> slice | None:
     """Slice of the true bias of the gyro that drives the filter (its first sensor state), if any."""
     try:
