@@ -179,3 +179,22 @@ def test_quiet_tick_switch_equals_the_full_chain():
         else:
             np.testing.assert_array_equal(la[held_log], last_fresh_logs)
         x_a, x_b = xa, xb
+
+
+def test_a_reused_simulation_with_new_initial_conditions_equals_a_fresh_build():
+    """Campaigns reuse a built simulation (compiled loop, environment knots) and change only the initial
+    conditions and the seed: the rows equal those of a simulation built from the changed scenario."""
+    from adcs_opt.sim.setup import with_initial_conditions
+
+    sc = load_scenario("orcasat")
+    base = build_simulation(sc)
+    run(base, duration_s=30.0)  # fills the reuse cache
+    changed = dataclasses.replace(
+        sc,
+        initial_state=dataclasses.replace(sc.initial_state, omega_BI_B=np.array([0.05, -0.1, 0.15])),
+        simulation=dataclasses.replace(sc.simulation, seed=99),
+    )
+    reused = run(with_initial_conditions(base, changed), duration_s=60.0)
+    fresh = run(build_simulation(changed), duration_s=60.0)
+    assert reused.build_time_s < fresh.build_time_s
+    np.testing.assert_array_equal(reused.rows, fresh.rows)
