@@ -238,11 +238,21 @@ def summarise_parquet(sim: Simulation, raw: RawResult, path: str | Path) -> pd.D
     with :class:`adcs_opt.sim.output.ParquetRowWriter`), reading only :func:`summary_columns`."""
     import pyarrow.parquet as pq
 
-    names = pq.read_schema(path).names
-    wanted = summary_columns(names) + [TIME_INDEX]
-    frame = pq.read_table(path, columns=wanted).to_pandas()
-    if frame.index.name != TIME_INDEX:
-        frame = frame.set_index(TIME_INDEX)
+    # Row group by row group into preallocated columns (no pre-buffering, no Arrow copy of the whole
+    # columns): the memory is that of the summary's columns alone, 8 B per value.
+    pf = pq.ParquetFile(path, pre_buffer=False)
+    wanted = [c for c in summary_columns(pf.schema_arrow.names) if c != TIME_INDEX] + [TIME_INDEX]
+    n = pf.metadata.num_rows
+    data = {c: np.empty(n) for c in wanted}
+    r = 0
+    for i in range(pf.num_row_groups):
+        table = pf.read_row_group(i, columns=wanted)
+        k = table.num_rows
+        for c in wanted:
+            data[c][r : r + k] = table.column(c).to_numpy()
+        r += k
+    index = pd.Index(data.pop(TIME_INDEX), name=TIME_INDEX)
+    frame = pd.DataFrame(data, index=index, copy=False)
     return summarise(sim, raw, frame)
 
 
