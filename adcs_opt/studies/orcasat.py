@@ -66,6 +66,7 @@ COLUMNS = (
     "mass_delta_g",
     *(c for m in METRICS for c in (m, f"{m}_std")),
     "runs",
+    "runs_with_nominal_metrics",
     "runs_meeting_requirements",
     "meets_requirements",
 )
@@ -264,6 +265,9 @@ def aggregate(arch: Architecture, frame, requirements: RequirementsConfig) -> di
         row[col] = means[col]
         row[f"{col}_std"] = _std(v) if v.size else float("nan")
     row["runs"] = int(len(ok))
+    # A run that never settles in nominal mode has no nominal-mode figures: excluded from those means.
+    pe = ok["mean_pointing_error_deg"].to_numpy(dtype=float) if "mean_pointing_error_deg" in ok else np.array([])
+    row["runs_with_nominal_metrics"] = int(np.isfinite(pe).sum())
     row["runs_meeting_requirements"] = int(sum(requirements.met(r) for r in ok.to_dict("records")))
     row["meets_requirements"] = bool(len(ok)) and requirements.met(means)
     return row
@@ -460,7 +464,8 @@ def markdown_table(table) -> str:
     """The architectures table as Markdown (value +- standard deviation)."""
     head = (
         "| architecture | mass delta [g] | mean power [W] | mean estimation error [deg] | mean pointing error [deg] "
-        "| detumble time [s] | runs | runs meeting | meets requirements |\n|---|---|---|---|---|---|---|---|---|\n"
+        "| detumble time [s] | runs | with nominal figures | runs meeting | meets requirements |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in table.to_dict("records"):
@@ -472,6 +477,7 @@ def markdown_table(table) -> str:
             f"{r['mean_pointing_error_deg']:.2f} +- {r['mean_pointing_error_deg_std']:.2f}",
             f"{r['detumble_time_s']:.0f} +- {r['detumble_time_s_std']:.0f}",
             str(r["runs"]),
+            str(r["runs_with_nominal_metrics"]),
             str(r["runs_meeting_requirements"]),
             "yes" if r["meets_requirements"] else "no",
         ]
@@ -496,6 +502,7 @@ def report_text(
     requirements: RequirementsConfig,
     timings: dict[str, float],
     representative_post_failure: dict[str, float] | None = None,
+    outliers: dict[str, list[str]] | None = None,
 ) -> str:
     """``report.md``: the table beside the seed's Tables 4 and 5, and the reason for every trend."""
     rows = {r["architecture"]: r for r in table.to_dict("records")}
@@ -521,7 +528,11 @@ def report_text(
         "standard deviation over the runs. Requirements (assumed; the seed states none): mean pointing "
         f"error <= {requirements.max_mean_pointing_error_deg:g} deg and mean estimation error <= "
         f"{requirements.max_mean_estimation_error_deg:g} deg; `meets requirements` is judged on the "
-        "campaign means, `runs meeting` counts the runs that meet both.\n",
+        "campaign means, `runs meeting` counts the runs that meet both. A run that does not settle in "
+        "nominal mode within the run (the fast B-dot stalling near the field-following rate, or a return to "
+        "detumble after a loss of control) has no nominal-mode figures or no detumble time: `with nominal "
+        "figures` counts the runs whose figures enter the means; a run that lost control after its switch to "
+        "nominal keeps its (large) figures in the means, which then move far from the median.\n",
         "## Results\n",
         markdown_table(table),
         "\n## Beside the seed's Tables 4 and 5\n",
@@ -571,16 +582,22 @@ def report_text(
             )
         )
         + "Why: in nominal mode the MEKF fuses the field vector every second and propagates with the gyro; the "
-        "attitude about the field direction is unobservable at one instant but becomes observable as the "
+        "attitude about the field direction is unobservable at one instant and becomes observable only as the "
         "field direction turns in the body frame along the orbit (by roughly twice the orbit angle at this "
-        "inclination), and the gyro carries the estimate between those geometries with its bias estimated. "
-        "The sun vector is only available in sunlight (about 60 % of the orbit) and adds a second direction "
-        "whose information mostly duplicates what the field's rotation already gives over minutes; the "
-        "filter's error is dominated by the gyro noise and the magnetometer's 50 nT (about 0.07 deg on a "
-        "40 uT field) either way. Without static determination the filter cannot be started by TRIAD: it "
-        "starts at t = 0 from the truth perturbed by its 20 deg prior (the simulator's stand-in for a "
-        "magnetometer-only initialisation) and converges during the detumble. Pointing follows estimation: "
-        "the magnetic LQR's error is set by its torque authority, not the sensors.\n"
+        "inclination), the gyro carrying the estimate, with its bias, between those geometries. With the sun "
+        "sensor a second direction fixes that axis at once whenever the spacecraft is in sunlight (about 60 % "
+        "of the orbit), and TRIAD starts the filter at the end of the detumble. "
+        + (
+            "Here the field-only estimate drifts about the field direction between geometries (errors of a few "
+            "degrees that build over tens of minutes and collapse when the field turns), so the sun sensor "
+            "does improve the estimate; the seed's AEKF, run over a different span, did not show it. "
+            if de > 0 and we == "larger"
+            else "The field's rotation already gives most of that information over minutes. "
+        )
+        + "Without static determination the filter cannot be started by TRIAD: it starts at t = 0 from the "
+        "truth perturbed by its 20 deg prior (the simulator's stand-in for a magnetometer-only initialisation) "
+        "and converges during the detumble. The pointing error follows the estimation error here: the LQR "
+        "points the estimated body frame, so an estimate a few degrees off points the true body that far off.\n"
     )
     n = rows["nadir_magnetometer"]
     de, se, we = _compare(n, b, "mean_estimation_error_deg")
@@ -602,9 +619,9 @@ def report_text(
         "real horizon sensor's error is larger: the horizon's height varies with season, latitude and "
         "atmosphere (tens of km, i.e. 0.1-0.5 deg at 500 km), which the seed's model may carry and this one "
         "does not; with that error the nadir update would pull the estimate and its error would rise towards "
-        "the seed's. The nadir direction is also nearly perpendicular to the field only at high latitudes; "
-        "near the magnetic equator the field lies close to the orbit plane, and nadir and field stay well "
-        "apart, so TRIAD is always valid.\n"
+        "the seed's. The field is horizontal (perpendicular to nadir) near the magnetic equator and steepest near "
+        "the orbit's highest latitudes (a dip of about 70 deg at 51.6 deg inclination), still far more than TRIAD's "
+        "5 deg from nadir, so the nadir + field pair is valid all orbit long.\n"
     )
     f = rows["nadir_magnetometer_mag_failure"]
     de, se, we = _compare(f, n, "mean_estimation_error_deg")
@@ -668,6 +685,23 @@ def report_text(
             else "Pointing does not degrade beyond the scatter, whereas the seed's reaches 5.1 deg. "
         )
         + "\n"
+    )
+    if outliers:
+        out.append(
+            "## Runs far from the rest\n\nRuns without nominal-mode figures, or with a mean pointing error above "
+            "three times the requirement (a loss of control after the switch to nominal, the rate rising again "
+            "above the detumble threshold): "
+            + "; ".join(f"{k}: {', '.join(v)}" for k, v in outliers.items() if v)
+            + ". The same run indices recur across architectures because run *i* has the same initial rates "
+            "and noise seed in each: these are initial conditions from which ORCASat's flight software (fast "
+            "B-dot, mode thresholds, magnetic LQR) does not settle within the run, whatever the sensors. They "
+            "dominate the means of the pointing error; the counts of runs meeting the requirements are the "
+            "steadier comparison.\n"
+        )
+    out.append(
+        "By runs meeting both requirements: "
+        + ", ".join(f"{k} {v['runs_meeting_requirements']}/{v['runs']}" for k, v in rows.items())
+        + ".\n"
     )
     out.append(
         "## Which architecture\n\n"
@@ -827,9 +861,21 @@ def run_study(
     simulated = float(sum(r.summary["new_simulated_s"] for r in results))
     wall = time.perf_counter() - t0
     timings = {"wall_time_s": wall, "aggregate_real_time_factor": simulated / wall if wall > 0 else float("nan")}
+    outliers = {}
+    for res in results:
+        lim = 3.0 * requirements.max_mean_pointing_error_deg
+        bad = []
+        for r in res.frame.to_dict("records"):
+            pe = r.get("mean_pointing_error_deg")
+            if pe is None or not math.isfinite(pe):
+                bad.append(f"run {r['run']} (no nominal figures)")
+            elif pe > lim:
+                bad.append(f"run {r['run']} ({pe:.0f} deg)")
+        outliers[res.architecture.name] = bad
     (out / "report.md").write_text(
         report_text(
             table,
+            outliers=outliers,
             runs=runs,
             duration_s=duration,
             fail_at_s=fail_at_s,
