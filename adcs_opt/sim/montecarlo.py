@@ -216,19 +216,26 @@ def _structure_key(scenario: Scenario) -> str:
     return repr((scenario.name, scenario.orbit, sim_cfg, scenario.spacecraft, scenario.sections))
 
 
-def simulation_for(scenario: Scenario):
+def simulation_for(scenario: Scenario, *, nominal: Scenario | None = None):
     """A built simulation of ``scenario``: a reused one of the same structure with this scenario's
-    initial conditions and seed, or a new build (identical results either way: tested)."""
+    initial conditions and seed, or a new build (identical results either way: tested).
+
+    With ``nominal`` (the campaign's undispersed scenario) the flight software is built with the
+    nominal spacecraft and ``scenario``'s inertia is the plant's *true* inertia: an inertia dispersion
+    is then what the on-board software does not know, as in flight.
+    """
     from adcs_opt.sim.setup import build_simulation, with_initial_conditions
 
-    key = _structure_key(scenario)
+    design = scenario if nominal is None else dataclasses.replace(scenario, spacecraft=nominal.spacecraft)
+    key = _structure_key(design)
     base = _BUILT.get(key)
     if base is None:
-        base = build_simulation(scenario)
+        base = build_simulation(design)
         if len(_BUILT) >= _BUILT_MAX:
             _BUILT.pop(next(iter(_BUILT)))
         _BUILT[key] = base
-    return with_initial_conditions(base, scenario)
+    true_J = None if nominal is None else scenario.spacecraft.inertia_B
+    return with_initial_conditions(base, scenario, true_inertia_B=true_J)
 
 
 def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
@@ -243,7 +250,7 @@ def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
     try:
         run_scenario, values = dispersed_scenario(scenario, draw)
         row.update(values)
-        sim = simulation_for(run_scenario)
+        sim = simulation_for(run_scenario, nominal=scenario)
         raw = run(sim)
         result = make_result(sim, raw)
         row.update({k: _plain(v) for k, v in result.summary.iloc[0].items()})

@@ -171,20 +171,25 @@ def build_simulation(scenario: Scenario, *, compile: bool = True, engine: str = 
     )
 
 
-def with_initial_conditions(sim: Simulation, scenario: Scenario) -> Simulation:
+def with_initial_conditions(sim: Simulation, scenario: Scenario, *, true_inertia_B=None) -> Simulation:
     """``sim`` (built for a scenario of the same structure) with the initial attitude, body rate and
-    seed of ``scenario``: no rebuilding, the compiled loop and the environment are reused. The flight
-    software, sensors and plant must be those ``scenario`` would build (only ``[initial_state]`` and
-    ``simulation.seed`` differ); campaigns use it for dispersions of the initial conditions."""
+    seed of ``scenario``, and optionally a true inertia ``true_inertia_B`` [kg m^2] for the plant (the
+    flight software keeps the inertia it was designed with): no rebuilding, the compiled loop and the
+    environment are reused. The flight software, sensors and plant must otherwise be those ``scenario``
+    would build; campaigns use it for dispersions of the initial conditions and the inertia."""
     import dataclasses
 
-    from adcs_opt.models.plant import plant_initial_state
+    from adcs_opt.models.plant import inertia_to_vector, plant_initial_state
 
     r0, v0 = sim.r0_I, sim.v0_I
     x0 = plant_initial_state(
         sim.plant.components, q0_BI=initial_q_BI(scenario, r0, v0), omega0_BI_B=scenario.initial_state.omega_BI_B
     )
-    return dataclasses.replace(sim, plant=dataclasses.replace(sim.plant, x0=x0), seed=scenario.simulation.seed)
+    p0 = sim.plant.p0.copy()
+    if true_inertia_B is not None:
+        p0[0:6] = inertia_to_vector(true_inertia_B)
+    plant = dataclasses.replace(sim.plant, x0=x0, p0=p0)
+    return dataclasses.replace(sim, plant=plant, seed=scenario.simulation.seed)
 
 
 def _gyro_bias_state(fsw: FlightSoftware, layouts) -> slice | None:

@@ -17,7 +17,8 @@ scenario and ignores this table)::
     sigma = 10.0
     bounds = [-30.0, 30.0]
 
-    [montecarlo.inertia_fraction]     # relative change of each principal moment (0.05 = +5 %)
+    [montecarlo.inertia_fraction]     # relative change of each principal moment (0.05 = +5 %) of the
+                                      # plant's true inertia; the flight software keeps the nominal one
     distribution = "uniform"          # bounded only: every draw must stay a physical inertia
     bounds = [-0.05, 0.05]
 
