@@ -136,7 +136,15 @@ class MagneticLQR(FswBlock):
         Bd = bk.matmul(d.Gamma, Bu)
         PB = bk.matmul(d.P, Bd)
         H = d.R + bk.matmul(bk.transpose(Bd), PB)
-        return bk.solve(H, bk.matmul(bk.transpose(PB), d.A_d))
+        rhs = bk.matmul(bk.transpose(PB), d.A_d)
+        # Solved with symmetric diagonal scaling: H's diagonal spans ~1e6 (dipole vs wheel-torque
+        # weights), which a float32 build of the flight software could not resolve unscaled.
+        n = H.shape[0]
+        s = bk.vec(*[1.0 / bk.sqrt(H[i, i]) for i in range(n)])
+        Hs = bk.mat([[s[i] * H[i, j] * s[j] for j in range(n)] for i in range(n)])
+        rhs_s = bk.mat([[s[i] * rhs[i, j] for j in range(rhs.shape[1])] for i in range(n)])
+        Ks = bk.solve(Hs, rhs_s)
+        return bk.mat([[s[i] * Ks[i, j] for j in range(rhs.shape[1])] for i in range(n)])
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         q = ctx.get("att.q_BI", reader=self.name)

@@ -47,7 +47,7 @@ def test_full_section_builds_components():
     [
         ({"wheels": {"type": "tetra"}}, "actuators.wheels.type"),
         ({"wheels": {"type": "pyramid", "spin_rpm": 1.0}}, "actuators.wheels.spin_rpm"),
-        ({"wheels": {"type": "single_y", "part": "rw210"}}, "actuators.wheels.part"),
+        ({"wheels": {"type": "single_y", "part": "rw999"}}, "actuators.wheels.part"),
         ({"cmg": {"h_Nms": 0.01}}, "actuators.cmg.gimbal_motor"),
         ({"cmg": {"h_Nms": -1.0, "gimbal_motor": GIMBAL}}, "actuators.cmg.h_Nms"),
         ({"magnetorquers": {"axes": [[0, 0, 0]]}}, "actuators.magnetorquers.axes"),
