@@ -35,8 +35,9 @@ class WheelTorqueAllocation(FswBlock):
         tau_w = bk.zeros(self.D.shape[0], like=ctx.t)
         if ctx.has("ctrl.tau_B"):
             tau_w = tau_w + wheel_torque_distribution(self.D, ctx.get("ctrl.tau_B"))
-        if ctx.has("ctrl.tau_w"):
-            tau_w = tau_w + ctx.get("ctrl.tau_w")
+        for key, value in ctx.bus.items():
+            if key == "ctrl.tau_w" or key.startswith("ctrl.tau_w."):
+                tau_w = tau_w + value
         return BlockStep(publish={f"cmd.{self.commands[0]}": tau_w}, logs={"tau_cmd": tau_w})
 
 

@@ -143,4 +143,29 @@ class MomentumDump(FswBlock):
         return BlockStep(publish={"ctrl.m_B.desat": m}, logs={"m_B": m, "h_err_B": h_err})
 
 
-__all__ = ["DETUMBLE_LAWS", "MagneticDetumble", "MomentumDump", "fresh"]
+class WheelSpeedHold(FswBlock):
+    """Hold the wheels at their bias speed outside nominal mode: ``tau_w = -k J_w (Omega - Omega_0)``,
+    clipped to ``tau_max``, from the tachometer's relative speeds. A momentum-bias wheel left
+    uncommanded during a detumble is stopped by its friction, which hands its momentum to the body and
+    leaves the nominal law a spin-up from rest; held, it enters nominal mode at its bias. Publishes
+    ``ctrl.tau_w.hold``.
+    """
+
+    name = "wheel_hold"
+    stage = "control"
+
+    def __init__(self, *, tachometer: str, bias_speed_rad_s, gain_per_s: float, J_rotor: float, tau_max: float):
+        self.tachometer = tachometer
+        self.bias = np.atleast_1d(np.asarray(bias_speed_rad_s, float))
+        self.gain, self.J_rotor, self.tau_max = float(gain_per_s), float(J_rotor), float(tau_max)
+        self.logs = (Signal("tau_w", self.bias.size, "N m"),)
+
+    def step(self, ctx: FswContext, x) -> BlockStep:
+        speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name)
+        tau = bk.clip(-self.gain * self.J_rotor * (speed - self.bias), -self.tau_max, self.tau_max)
+        off_nominal = 1.0 - ctx.get("mode.nominal") if ctx.has("mode.nominal") else 1.0
+        tau = off_nominal * tau
+        return BlockStep(publish={"ctrl.tau_w.hold": tau}, logs={"tau_w": tau})
+
+
+__all__ = ["DETUMBLE_LAWS", "MagneticDetumble", "MomentumDump", "WheelSpeedHold", "fresh"]

@@ -21,7 +21,7 @@ from adcs_opt.conventions import R_EARTH_M
 from adcs_opt.fsw.allocation import CMGSteering, MagnetorquerAllocation, WheelTorqueAllocation
 from adcs_opt.fsw.control import MagneticLQR, QuaternionFeedback
 from adcs_opt.fsw.determination import StaticDetermination, SunSource, nadir_source
-from adcs_opt.fsw.detumble import MagneticDetumble, MomentumDump
+from adcs_opt.fsw.detumble import MagneticDetumble, MomentumDump, WheelSpeedHold
 from adcs_opt.fsw.estimation import FilterBlock, WheelMomentumSource
 from adcs_opt.fsw.guidance import InertialTarget, NadirTarget
 from adcs_opt.fsw.modes import ModeManager
@@ -287,6 +287,18 @@ def control(ctx: FswBuildContext):
                 J_rotor=0.0 if wheels is None else wheels.motor.J_rotor,
             )
         )
+        if wheels is not None and ctx.published_by("mode"):
+            # Outside nominal mode the bias wheel is held at its speed (else friction stops it during
+            # the detumble and the nominal law starts with a spin-up from rest).
+            blocks.append(
+                WheelSpeedHold(
+                    tachometer=tachs[0].name,
+                    bias_speed_rad_s=np.full(wheels.geometry.G_B.shape[1], wheels.options.initial_speed),
+                    gain_per_s=0.2,
+                    J_rotor=wheels.motor.J_rotor,
+                    tau_max=cfg.max_wheel_torque_Nm,
+                )
+            )
     if cfg.desaturation_gain_per_s > 0:
         mags = ctx.sensors_of_kind("magnetometer")
         if wheels is None or mtq is None or not tachs or not mags:
