@@ -150,7 +150,7 @@ def test_orcasat_detumbles_then_points_nadir_within_5_deg():
     res = make_result(sim, run(sim))
     s = res.summary.iloc[0]
     assert res.error is None, res.error
-    # Measured (seed 1): nominal from 4,081 s, mean 0.74 deg, p95 1.8 deg over nominal after 1,800 s.
+    # Measured (seed 1): nominal from 2,587 s, mean 0.77 deg, p95 1.7 deg over nominal after 1,800 s.
     assert s["nominal_from_s"] < 2 * ORBIT_S
     assert s["mean_pointing_error_deg"] < 5.0 and s["p95_pointing_error_deg"] < 10.0, s
     assert s["mean_estimation_error_deg"] < 1.0
