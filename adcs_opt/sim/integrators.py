@@ -40,6 +40,21 @@ def rk4_step_function(
     return ca.Function(name, [t, x, u, env3, p], [x_next], ["t", "x", "u", "env3", "p"], ["x_next"])
 
 
+def _rk4_accumulator(dynamics: ca.Function, h: float, normalize_quaternion: bool, name: str) -> ca.Function:
+    """One RK4 step in accumulator form for ``mapaccum``:
+    ``([x; t_k], [env(t_k); env(t_k+h/2); env(t_k+h)], u, p) -> [x_next; t_k + h]``. Time is carried in
+    the accumulator (not a table of step times), so a rolled loop's code has the same size for any length."""
+    step = rk4_step_function(dynamics, h, normalize_quaternion=normalize_quaternion)
+    nx, nu, npar = dynamics.size1_in(1), dynamics.size1_in(2), dynamics.size1_in(4)
+    xa = ca.SX.sym("x", nx + 1)
+    e3 = ca.SX.sym("e3", 3 * ENV_SIZE)
+    ua = ca.SX.sym("u", nu)
+    pa = ca.SX.sym("p", npar)
+    env3 = ca.horzcat(e3[0:ENV_SIZE], e3[ENV_SIZE : 2 * ENV_SIZE], e3[2 * ENV_SIZE :])
+    tk = xa[nx]
+    return ca.Function(name, [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)])
+
+
 def rk4_multistep_function(
     dynamics: ca.Function, h: float, n_steps: int, *, normalize_quaternion: bool = True, name: str = "rk4_multistep"
 ) -> ca.Function:
@@ -49,21 +64,8 @@ def rk4_multistep_function(
     ``x_traj`` is ``(nx, n_steps)``, the state after each step. Rolled with ``mapaccum`` so that the
     Function graph stays small for any ``n_steps``.
     """
-    step = rk4_step_function(dynamics, h, normalize_quaternion=normalize_quaternion)
-    nx = dynamics.size1_in(1)
-    nu = dynamics.size1_in(2)
-    npar = dynamics.size1_in(4)
-    # Accumulator form for mapaccum: ([x; t_k], [env(t_k); env(t_k+h/2); env(t_k+h)], u, p) -> [x_next; t_k + h].
-    # Time is carried in the accumulator (not a table of step times) so the generated C code has the same
-    # size for any n_steps.
-    xa = ca.SX.sym("x", nx + 1)
-    e3 = ca.SX.sym("e3", 3 * ENV_SIZE)
-    ua = ca.SX.sym("u", nu)
-    pa = ca.SX.sym("p", npar)
-    env3 = ca.horzcat(e3[0:ENV_SIZE], e3[ENV_SIZE : 2 * ENV_SIZE], e3[2 * ENV_SIZE :])
-    tk = xa[nx]
-    acc = ca.Function("acc", [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)])
-    rolled = acc.mapaccum("rolled", n_steps, [0], [0])
+    nx, nu, npar = dynamics.size1_in(1), dynamics.size1_in(2), dynamics.size1_in(4)
+    rolled = _rk4_accumulator(dynamics, h, normalize_quaternion, "acc").mapaccum("rolled", n_steps, [0], [0])
 
     t0 = ca.MX.sym("t0")
     x0 = ca.MX.sym("x0", nx)
@@ -88,17 +90,8 @@ def rk4_zoh_function(
     holds one step and a loop (``mapaccum``) and no index table: its generated code has the same size
     for any ``n_steps``. Time is carried in the accumulator.
     """
-    step = rk4_step_function(dynamics, h, normalize_quaternion=normalize_quaternion)
-    nx = dynamics.size1_in(1)
-    nu = dynamics.size1_in(2)
-    npar = dynamics.size1_in(4)
-    xa = ca.SX.sym("x", nx + 1)
-    e3 = ca.SX.sym("e3", 3 * ENV_SIZE)
-    ua = ca.SX.sym("u", nu)
-    pa = ca.SX.sym("p", npar)
-    env3 = ca.horzcat(e3[0:ENV_SIZE], e3[ENV_SIZE : 2 * ENV_SIZE], e3[2 * ENV_SIZE :])
-    tk = xa[nx]
-    acc = ca.Function("rk4_acc", [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)])
+    nx, nu, npar = dynamics.size1_in(1), dynamics.size1_in(2), dynamics.size1_in(4)
+    acc = _rk4_accumulator(dynamics, h, normalize_quaternion, "rk4_acc")
     t0 = ca.MX.sym("t0")
     x0 = ca.MX.sym("x0", nx)
     u = ca.MX.sym("u", nu)
