@@ -99,9 +99,8 @@ class PlantComponent(ABC):
     mass (``Contribution.mass_kg``) sets ``hub_mass_kg``, the mass [kg] of the body it is attached
     to (the spacecraft without its deployables); all such components of one plant must agree.
 
-    An energy store (a battery) sets ``stores_energy = True`` and implements :meth:`store_energy`:
-    its states' derivatives depend on the net power of the bus, which is known only after every
-    other component has been evaluated.
+    An energy store (a battery) derives from :class:`EnergyStore`: its states' derivatives depend on
+    the net power of the bus, which is known only after every other component has been evaluated.
     """
 
     hub_mass_kg: float | None = None
@@ -129,16 +128,23 @@ class PlantComponent(ABC):
     def evaluate(self, ctx: PlantContext, x: Any, u: Any, p: Any) -> Contribution:
         """Contribution at one instant; ``x``, ``u``, ``p`` are this component's own slices."""
 
+
+class EnergyStore(PlantComponent):
+    """A plant component storing the bus's energy (a battery): ``stores_energy`` is True and
+    :meth:`store_energy` gives its contribution once the bus's totals are known."""
+
+    stores_energy = True
+
+    @abstractmethod
     def store_energy(
         self, ctx: PlantContext, x: Any, u: Any, p: Any, *, consumed_W: Any, generated_W: Any
     ) -> Contribution:
-        """Contribution of an energy store (``stores_energy = True``) given the bus's totals.
+        """Contribution of the store given the bus's totals.
 
         ``consumed_W`` and ``generated_W`` are the sums of ``power_consumed_W`` and
         ``power_generated_W`` over all the other components [W]; the returned Contribution replaces
         the one of :meth:`evaluate` (it must not report power itself).
         """
-        raise NotImplementedError(f"component {self.name!r} sets stores_energy but does not implement store_energy")
 
 
 def _size(signals: Sequence[Signal]) -> int:

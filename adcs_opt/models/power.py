@@ -20,7 +20,7 @@ from adcs_opt import backend as bk
 from adcs_opt.conventions import AU_M
 from adcs_opt.errors import AdcsOptError
 from adcs_opt.models.context import PlantContext
-from adcs_opt.models.plant import Contribution, PlantComponent, Signal
+from adcs_opt.models.plant import Contribution, EnergyStore, PlantComponent, Signal
 
 
 class SolarArrayError(AdcsOptError):
@@ -98,7 +98,7 @@ def _smoothstep(x):
     return c * c * (3.0 - 2.0 * c)
 
 
-class Battery(PlantComponent):
+class Battery(EnergyStore):
     """A battery on the power bus: stored energy as a state, charge and discharge efficiencies, and
     state-of-charge limits.
 
@@ -135,7 +135,6 @@ class Battery(PlantComponent):
     band : width of the taper before each limit [-], in (0, 0.5].
     """
 
-    stores_energy = True
     states = (
         Signal("energy", 1, "J"),
         Signal("energy_generated", 1, "J"),
