@@ -59,141 +59,31 @@ import numpy as np
 from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.model import Scenario
 from adcs_opt.scenario.sections.montecarlo import QUANTITIES, MonteCarloConfig
+from adcs_opt.sim.campaign_storage import (
+    ID_COLUMNS,
+    RUNS_DATASET,
+    TIMING_COLUMNS,
+    completed_indices,
+    dispersion_columns,
+    is_timing_column,
+    metric_columns,
+    read_runs,
+    write_json,
+    write_row,
+)
+from adcs_opt.sim.campaign_summary import plot_distributions, summarise_campaign
+from adcs_opt.sim.dispersions import (
+    RunDraw,
+    campaign_seed,
+    dispersed_scenario,
+    draw_run,
+    montecarlo_config,
+    with_duration,
+)
 
-RUNS_DATASET = "runs.parquet"
 CAMPAIGN_FILE = "campaign.json"
 SUMMARY_FILE = "summary.json"
 PLOT_FILE = "distributions.png"
-
-#: Row columns that measure the execution rather than the run (they differ between two executions).
-TIMING_COLUMNS = ("wall_time_s", "build_time_s", "real_time_factor", "run_wall_time_s", "session", "finished_unix_s")
-
-
-def is_timing_column(name: str) -> bool:
-    """A column that measures the execution (:data:`TIMING_COLUMNS`, or any ``*_time_s`` field a
-    summary may add): excluded from the metrics and from run-to-run comparisons."""
-    return name in TIMING_COLUMNS or name.endswith("_time_s")
-
-
-#: Row columns that identify a run or report on it, not metrics.
-ID_COLUMNS = ("run", "seed", "error", "scenario", "completed")
-
-_NOISE_STREAM = 0  #: spawn-key stream of the noise seed (a quantity's stream: :func:`_quantity_stream`)
-_AXES = "xyz"
-_MAX_SEED = 2**63 - 1
-
-
-# ---------------------------------------------------------------------------------------- draws
-@dataclass(frozen=True)
-class RunDraw:
-    """The random draws of one run: its noise seed and, per dispersed quantity, its raw draw
-    (offsets in the unit of the ``[montecarlo]`` sub-table's name)."""
-
-    index: int
-    seed: int
-    draws: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-def montecarlo_config(scenario: Scenario) -> MonteCarloConfig:
-    """The scenario's ``[montecarlo]`` table, or the default (per-run noise seeds only)."""
-    return scenario.sections.get("montecarlo", MonteCarloConfig())
-
-
-def campaign_seed(scenario: Scenario) -> int:
-    cfg = montecarlo_config(scenario)
-    return scenario.simulation.seed if cfg.seed is None else cfg.seed
-
-
-def _generator(seed: int, index: int, stream: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
-
-
-def _quantity_stream(name: str) -> int:
-    """Spawn-key stream of a dispersed quantity: from its name, so that adding, removing or
-    reordering quantities never changes the draws of the others."""
-    return 1 + int.from_bytes(hashlib.sha256(name.encode()).digest()[:4], "little")
-
-
-def draw_run(scenario: Scenario, index: int) -> RunDraw:
-    """The draws of run ``index`` (a pure function of the scenario and the index)."""
-    if index < 0:
-        raise ValueError(f"run index must be >= 0, got {index}")
-    cfg = montecarlo_config(scenario)
-    seed = campaign_seed(scenario)
-    if cfg.noise_seed == "per_run":
-        noise_seed = int(_generator(seed, index, _NOISE_STREAM).integers(0, _MAX_SEED, endpoint=True))
-    else:
-        noise_seed = scenario.simulation.seed
-    draws = {
-        d.name: d.draw(_generator(seed, index, _quantity_stream(d.name)), QUANTITIES[d.name].size)
-        for d in cfg.dispersions
-    }
-    return RunDraw(index=index, seed=noise_seed, draws=draws)
-
-
-def _replace_sensor(sensors_cfg, kind: str, **changes):
-    i = sensors_cfg.kinds.index(kind)
-    sensor = dataclasses.replace(sensors_cfg.sensors[i], **changes)
-    return dataclasses.replace(sensors_cfg, sensors=sensors_cfg.sensors[:i] + (sensor,) + sensors_cfg.sensors[i + 1 :])
-
-
-def dispersed_scenario(scenario: Scenario, draw: RunDraw) -> tuple[Scenario, dict[str, float]]:
-    """Apply ``draw`` to ``scenario``: the run's scenario and its dispersed values by column name.
-
-    Raises :class:`ScenarioError` (key ``montecarlo.<quantity>``) when a drawn value leaves the
-    loader's limits (a body rate above 100 rad/s, a non-physical inertia).
-    """
-    from adcs_opt.models.attitude import quat_mul, rotation_vector_to_quat
-    from adcs_opt.scenario.loader import MAX_RATE_RAD_S, check_inertia
-
-    values: dict[str, float] = {}
-    sim_cfg = dataclasses.replace(scenario.simulation, seed=draw.seed)
-    init, craft, sections = scenario.initial_state, scenario.spacecraft, dict(scenario.sections)
-    d = draw.draws
-    if "initial_rate_deg_s" in d:
-        w = init.omega_BI_B + np.radians(d["initial_rate_deg_s"])
-        if np.max(np.abs(w)) > MAX_RATE_RAD_S:
-            raise ScenarioError(
-                "montecarlo.initial_rate_deg_s", w.tolist(), f"dispersed rates must stay within {MAX_RATE_RAD_S} rad/s"
-            )
-        init = dataclasses.replace(init, omega_BI_B=w)
-        values.update({f"initial_rate_{a} [deg/s]": float(v) for a, v in zip(_AXES, np.degrees(w))})
-    if "initial_attitude_deg" in d:
-        dq = np.asarray(rotation_vector_to_quat(np.radians(d["initial_attitude_deg"])), float)
-        q = np.asarray(quat_mul(dq, init.q), float)  # A(dq q) = A(dq) A(q): a rotation of the body
-        init = dataclasses.replace(init, q=q / np.linalg.norm(q))
-        values.update({f"initial_attitude_{a} [deg]": float(v) for a, v in zip(_AXES, d["initial_attitude_deg"])})
-        values["initial_attitude_angle [deg]"] = float(np.linalg.norm(d["initial_attitude_deg"]))
-    if "inertia_fraction" in d:
-        lam, R = np.linalg.eigh(craft.inertia_B)
-        lam_new = lam * (1.0 + d["inertia_fraction"])
-        J = R @ np.diag(lam_new) @ R.T
-        J = check_inertia("montecarlo.inertia_fraction", 0.5 * (J + J.T))
-        craft = dataclasses.replace(craft, inertia_B=J)
-        values.update({f"inertia_{k + 1} [kg m^2]": float(v) for k, v in enumerate(lam_new)})
-    if "magnetometer_bias_nT" in d:
-        sensors = sections["sensors"]
-        bias = np.asarray(sensors.by_kind("magnetometer").bias_T) + 1e-9 * d["magnetometer_bias_nT"]
-        sections["sensors"] = _replace_sensor(sensors, "magnetometer", bias_T=tuple(float(b) for b in bias))
-        values.update({f"magnetometer_bias_{a} [nT]": float(v) for a, v in zip(_AXES, 1e9 * bias)})
-    if "gyro_bias_deg_s" in d:
-        bias = np.radians(d["gyro_bias_deg_s"])
-        sections["sensors"] = _replace_sensor(sections["sensors"], "gyro", initial_bias=tuple(float(b) for b in bias))
-        values.update({f"gyro_bias_{a} [deg/s]": float(v) for a, v in zip(_AXES, d["gyro_bias_deg_s"])})
-    run_scenario = dataclasses.replace(
-        scenario, simulation=sim_cfg, initial_state=init, spacecraft=craft, sections=sections
-    )
-    return run_scenario, values
-
-
-def with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
-    """``scenario`` with another simulated duration (None: unchanged); checked like the loader's key."""
-    if duration_s is None:
-        return scenario
-    obc = scenario.simulation.obc_period_s
-    if not (math.isfinite(duration_s) and obc <= duration_s <= 1e8):
-        raise ScenarioError("--duration", duration_s, f"must lie between one on-board period ({obc} s) and 1e8 s")
-    return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration_s=duration_s))
 
 
 # ---------------------------------------------------------------------------------------- one run
@@ -269,91 +159,6 @@ def run_batch(scenario: Scenario, indices: Sequence[int]) -> list[dict[str, Any]
     return [run_one(scenario, i) for i in indices]
 
 
-# ---------------------------------------------------------------------------------------- storage
-def _part_path(dataset: Path, index: int) -> Path:
-    return dataset / f"run-{index:07d}.parquet"
-
-
-def write_row(dataset: Path, row: dict[str, Any]) -> Path:
-    """Write one row as ``run-<index>.parquet`` in the dataset folder, atomically."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    dataset.mkdir(parents=True, exist_ok=True)
-    columns = {}
-    for k, v in row.items():
-        if k == "error" or v is None or isinstance(v, str):  # None: a text field without text (numbers are NaN)
-            columns[k] = pa.array([v], type=pa.string())
-        elif isinstance(v, bool):
-            columns[k] = pa.array([v], type=pa.bool_())
-        elif k in ("run", "seed", "session"):
-            columns[k] = pa.array([int(v)], type=pa.int64())
-        else:
-            columns[k] = pa.array([float(v)], type=pa.float64())
-    final = _part_path(dataset, int(row["run"]))
-    tmp = dataset / f".{final.name}.{os.getpid()}.tmp"  # a leading dot: ignored by Parquet readers
-    pq.write_table(pa.table(columns), tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, final)
-    return final
-
-
-def _write_json(path: Path, data: dict) -> None:
-    """Write JSON atomically (temporary file + rename): a killed process leaves the old file or the new."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=str))
-    os.replace(tmp, path)
-
-
-def completed_indices(out_dir: str | Path) -> set[int]:
-    """Run indices that have a row in ``DIR/runs.parquet``."""
-    dataset = Path(out_dir) / RUNS_DATASET
-    if not dataset.is_dir():
-        return set()
-    return {int(p.stem.split("-")[1]) for p in dataset.glob("run-*.parquet")}
-
-
-def read_runs(out_dir: str | Path):
-    """All rows of a campaign as a DataFrame sorted by run index (columns may differ between part
-    files, e.g. a run that failed before its summary: they are united, missing values NaN)."""
-    import pandas as pd
-    import pyarrow.parquet as pq
-
-    dataset = Path(out_dir) / RUNS_DATASET
-    parts = sorted(dataset.glob("run-*.parquet")) if dataset.is_dir() else []
-    if not parts:
-        return pd.DataFrame(columns=["run", "seed", "error"])
-    frames = [pq.read_table(p).to_pandas() for p in parts]
-    return pd.concat(frames, ignore_index=True).sort_values("run").reset_index(drop=True)
-
-
-def metric_columns(frame) -> list[str]:
-    """Numeric columns that are run results (not identifiers, timing or dispersed values)."""
-    return [
-        c
-        for c in frame.columns
-        if c not in ID_COLUMNS and not is_timing_column(c) and not _is_dispersion_column(c) and _numeric(frame[c])
-    ]
-
-
-def dispersion_columns(frame) -> list[str]:
-    return [c for c in frame.columns if _is_dispersion_column(c)]
-
-
-_DISPERSION_PREFIXES = ("initial_rate_", "initial_attitude_", "inertia_", "magnetometer_bias_", "gyro_bias_")
-
-
-def _is_dispersion_column(c: str) -> bool:
-    return c.startswith(_DISPERSION_PREFIXES) and "[" in c
-
-
-def _numeric(series) -> bool:
-    import pandas as pd
-
-    return pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)
-
-
 # ---------------------------------------------------------------------------------------- campaign
 @dataclass
 class CampaignResult:
@@ -367,111 +172,6 @@ class CampaignResult:
 
 def _fingerprint(source_text: str, duration_s: float | None) -> str:
     return hashlib.sha256(f"{source_text}\n--duration={duration_s!r}".encode()).hexdigest()
-
-
-def _stats(values: np.ndarray) -> dict[str, float | None]:
-    v = values[np.isfinite(values)]
-    if v.size == 0:
-        return {"mean": None, "std": None, "p95": None, "min": None, "max": None, "n": 0}
-    return {
-        "mean": float(v.mean()),
-        "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
-        "p95": float(np.percentile(v, 95)),
-        "min": float(v.min()),
-        "max": float(v.max()),
-        "n": int(v.size),
-    }
-
-
-def summarise_campaign(frame, *, sessions: list[float], now_unix_s: float, extra: dict | None = None) -> dict:
-    """Campaign summary: counts, aggregate real-time factor, statistics of every numeric metric.
-
-    The aggregate real-time factor is the simulated time of every run over the campaign's wall time:
-    the sum over sessions (a run of the command, resumed ones included) of the time from the
-    session's start to its last finished run (to ``now_unix_s`` for the last session).
-    """
-    n = len(frame)
-    completed = frame["completed"].fillna(False).astype(bool) if n else frame.get("completed")
-    n_ok = int(completed.sum()) if n else 0
-    wall = 0.0
-    for k, start in enumerate(sessions):
-        if k == len(sessions) - 1:
-            wall += max(0.0, now_unix_s - start)
-        elif n and "session" in frame:
-            ends = frame.loc[frame["session"] == k, "finished_unix_s"]
-            if len(ends):
-                wall += max(0.0, float(ends.max()) - start)
-    simulated = float(np.nansum(frame["simulated_s"].to_numpy(float))) if n and "simulated_s" in frame else 0.0
-    ok = frame[completed] if n else frame
-    summary = {
-        "runs": n,
-        "completed": n_ok,
-        "failed": n - n_ok,
-        "aggregate_real_time_factor": simulated / wall if wall > 0 else None,
-        "simulated_s": simulated,
-        "campaign_wall_time_s": wall,
-        "sessions": len(sessions),
-        **(extra or {}),
-        "metrics": {c: _stats(ok[c].to_numpy(float)) for c in metric_columns(frame)} if n else {},
-        "dispersions": {c: _stats(frame[c].to_numpy(float)) for c in dispersion_columns(frame)} if n else {},
-        "failures": (
-            {int(r): str(e) for r, e in zip(frame.loc[~completed, "run"], frame.loc[~completed, "error"])} if n else {}
-        ),
-    }
-    return summary
-
-
-def _varies(v: np.ndarray) -> bool:
-    """More than rounding differences between the finite values."""
-    v = v[np.isfinite(v)]
-    return v.size > 1 and float(np.ptp(v)) > 1e-9 * max(float(np.max(np.abs(v))), 1e-300)
-
-
-def plot_distributions(frame, path: str | Path) -> Path | None:
-    """Histograms of the numeric metrics of the completed runs (mean and 95th percentile marked)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = frame[frame["completed"].fillna(False).astype(bool)] if len(frame) else frame
-    cols = [c for c in metric_columns(frame) if np.isfinite(ok[c].to_numpy(float)).any()] if len(ok) else []
-    varying = [c for c in cols if _varies(ok[c].to_numpy(float))]
-    constant = [c for c in cols if c not in varying]
-    if not varying:
-        return None
-    from matplotlib.ticker import MaxNLocator
-
-    ncols = min(3, len(varying))
-    nrows = math.ceil(len(varying) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.4 * ncols, 3.1 * nrows + 0.9), squeeze=False)
-    for ax, c in zip(axes.flat, varying):
-        v = ok[c].to_numpy(float)
-        v = v[np.isfinite(v)]
-        ax.hist(v, bins=min(30, max(5, int(np.sqrt(v.size)) + 1)), color="#4c72b0", alpha=0.85, edgecolor="white")
-        mean, p95 = float(v.mean()), float(np.percentile(v, 95))
-        ax.axvline(mean, color="k", lw=1.4)
-        ax.axvline(p95, color="#c44e52", lw=1.4, ls="--")
-        ax.set_title(f"{c}\nmean {mean:.4g}, std {v.std(ddof=1) if v.size > 1 else 0.0:.3g}, p95 {p95:.4g}", fontsize=9)
-        ax.set_ylabel("runs", fontsize=9)
-        ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
-        ax.tick_params(labelsize=8)
-        ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(varying) :]:
-        ax.axis("off")
-    failed = len(frame) - len(ok)
-    title = f"Monte Carlo: {len(ok)} completed runs" + (f", {failed} failed (not shown)" if failed else "")
-    fig.suptitle(f"{title}   (solid black: mean, dashed red: 95th percentile)", fontsize=11)
-    if constant:
-        shown = ", ".join(f"{c} = {ok[c].iloc[0]:.4g}" for c in constant)
-        fig.text(0.5, 0.01, f"constant over the runs: {shown}", ha="center", fontsize=8, wrap=True)
-    fig.tight_layout(rect=(0, 0.035, 1, 0.97))
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
 
 
 def _execute_serial(scenario: Scenario, indices: Iterable[int], on_row: Callable[[dict], None]) -> None:
@@ -653,7 +353,7 @@ def run_campaign(
     session = len(sessions)
     sessions.append(time.time())
     mode = "scheduler" if scheduler else ("serial" if workers == 1 else "local_cluster")
-    _write_json(
+    write_json(
         campaign_path,
         {
             "scenario": scenario.name,
@@ -736,7 +436,7 @@ def run_campaign(
         },
     )
     paths = [dataset, campaign_path, out / SUMMARY_FILE]
-    _write_json(paths[2], summary)
+    write_json(paths[2], summary)
     png = plot_distributions(frame, out / PLOT_FILE) if len(frame) else None
     if png is not None:
         paths.append(png)
@@ -797,3 +497,26 @@ def main_from_args(args) -> int:
     if s["failed"]:  # failures are results of the campaign (rows with their error), not an error of the command
         print(f"adcs-opt: {s['failed']} run(s) failed; their errors are in {out / SUMMARY_FILE}", file=sys.stderr)
     return 0
+
+
+__all__ = [
+    "ID_COLUMNS",
+    "QUANTITIES",
+    "RUNS_DATASET",
+    "TIMING_COLUMNS",
+    "MonteCarloConfig",
+    "RunDraw",
+    "campaign_seed",
+    "completed_indices",
+    "dispersed_scenario",
+    "dispersion_columns",
+    "draw_run",
+    "is_timing_column",
+    "metric_columns",
+    "montecarlo_config",
+    "read_runs",
+    "run_campaign",
+    "run_one",
+    "with_duration",
+    "write_row",
+]
