@@ -85,7 +85,7 @@ def main_from_args(args) -> int:
     except KeyboardInterrupt:
         print(f"adcs-opt: study interrupted; continue it with --resume --out {args.out}")
         return 130
-    from adcs_opt.studies.orcasat import markdown_table
+    from adcs_opt.studies.orcasat_report import markdown_table
 
     print(markdown_table(result.table), end="")
     wall = time.perf_counter() - t0
