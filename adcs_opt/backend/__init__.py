@@ -30,6 +30,12 @@ def is_symbolic(*xs: Any) -> bool:
     return any(isinstance(x, _CASADI_TYPES) for x in xs)
 
 
+def is_structural_zero(x: Any) -> bool:
+    """True for a CasADi expression that is the constant zero by construction (e.g. a validity flag
+    fixed at 0 in a variant of the code): code it gates can be left out. False on numbers."""
+    return isinstance(x, (ca.SX, ca.MX)) and x.is_zero()
+
+
 def _flat(xs):
     out = []
     for x in xs:
@@ -218,6 +224,30 @@ def solve(A, b):
     return np.linalg.solve(A, b)
 
 
+def solve_spd(A, B):
+    """``A^-1 B`` for a symmetric positive-definite ``A`` by LDL^T elimination written entry by entry.
+
+    On CasADi symbols the structural zeros of ``A`` (a block-diagonal ``A``, say) drop out of the
+    expression, which a general solve (QR) does not do: a few hundred operations fewer for a 4 x 4
+    with 7 right-hand sides. No pivoting: ``A`` must be positive definite (a Riccati ``R + B^T P B``).
+    """
+    n, m = A.shape[0], B.shape[1]
+    L = [[None] * n for _ in range(n)]
+    D = [None] * n
+    for j in range(n):
+        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), 0.0)
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), 0.0)) / D[j]
+    X = [[None] * m for _ in range(n)]
+    for c in range(m):
+        y = [None] * n
+        for i in range(n):
+            y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), 0.0)
+        for i in reversed(range(n)):
+            X[i][c] = y[i] / D[i] - sum((L[k][i] * X[k][c] for k in range(i + 1, n)), 0.0)
+    return mat(X)
+
+
 def inv(A):
     """Matrix inverse (small matrices)."""
     return ca.inv(A) if is_symbolic(A) else np.linalg.inv(A)
@@ -262,3 +292,56 @@ def safe_normalize(v, eps: float = 1e-150):
     inside differentiated and generated code; the relative error is below ``(eps / |v|)^2``.
     """
     return v / sqrt(dot(v, v) + eps * eps)
+
+
+# ----------------------------------------------------------------------------- shared sub-functions
+def shared_function(name: str):
+    """Decorator: a model function that symbolic code calls as one never-inlined CasADi Function.
+
+    On numbers the function runs as written. On CasADi symbols it is traced once per argument shape
+    (and keyword values, which must be hashable constants) into an SX Function with
+    ``never_inline``: an SX graph that calls it holds a *call node*, so the generated C has its body
+    once however often it is called (the measurement update of each sensor, the quiet and the full
+    tick), and derivatives flow through the call. The operations and their order are those of the
+    function as written: the value equals the inlined expression.
+
+    Positional arguments are the array inputs (numbers or CasADi columns/matrices); the decorated
+    function returns one array or a tuple of arrays.
+    """
+
+    def decorate(fn):
+        traced: dict = {}
+
+        def wrapper(*args, **constants):
+            if not is_symbolic(*args):
+                return fn(*args, **constants)
+            shapes = tuple(_shape_of(a) for a in args)
+            key = (shapes, tuple(sorted(constants.items())))
+            if key not in traced:
+                syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
+                out = fn(*syms, **constants)
+                single = not isinstance(out, tuple)
+                outs = [ca.SX(o) for o in ((out,) if single else out)]
+                f = ca.Function(f"{name}_{len(traced)}", syms, outs, {"never_inline": True})
+                if f.has_free():
+                    raise ValueError(f"shared function {name!r} has free symbols: {f.get_free()}")
+                traced[key] = (f, single)
+            f, single = traced[key]
+            res = f(*[a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, float)) for a in args])
+            return res if single else tuple(res) if isinstance(res, (list, tuple)) else (res,)
+
+        wrapper.__name__ = fn.__name__
+        wrapper.__doc__ = fn.__doc__
+        wrapper.__wrapped__ = fn
+        return wrapper
+
+    return decorate
+
+
+def _shape_of(a) -> tuple[int, int]:
+    if isinstance(a, _CASADI_TYPES):
+        return (a.size1(), a.size2())
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim > 2:
+        raise ValueError(f"shared functions take vectors or matrices; got shape {arr.shape}")
+    return (arr.shape[0], 1) if arr.ndim == 1 else ((1, 1) if arr.ndim == 0 else arr.shape)

@@ -180,43 +180,34 @@ class MEKF(Estimator):
 
     def update(self, x_est, meas: dict, refs: dict) -> EstimatorUpdate:
         """Star-tracker then vector updates at this tick, each with the multiplicative reset."""
-        q = x_est[0:4]
-        beta = x_est[4:7]
-        P = unpack_sym(x_est[7 : 7 + n_sym(6)], 6)
+        q, beta, p = x_est[0:4], x_est[4:7], x_est[7 : 7 + n_sym(6)]
         innovations, variances = [], []
-        zero33 = np.zeros((3, 3))
 
         for m in self.quaternions:
             v = flag(meas, m.sensor)
             q_m = get(meas, f"{m.sensor}.{m.output}", "measurement")
-            dq = quat_mul(q_m, quat_conj(q))
-            sgn = bk.where(dq[3] < 0, -1.0, 1.0)
-            resid = v * 2.0 * sgn * bk.vec(dq[0], dq[1], dq[2])
-            H = bk.hstack(*[np.eye(3)[:, i] for i in range(3)], *[zero33[:, i] for i in range(3)])
-            K, S = gated_gain(P, H, m.R, v)
-            dx = bk.matmul(K, resid)
-            q, beta, P = self._reset(q, beta, dx), beta + dx[3:6], joseph_update(P, K, H, m.R)
+            if bk.is_structural_zero(v):  # no sample: the update is the identity but for the reset's normalisation
+                P = unpack_sym(p, 6)
+                var = bk.vec(*[P[i, i] + float(m.R[i, i]) for i in range(3)])
+                q, resid = q / bk.norm(q), bk.zeros(3, like=v)
+            else:
+                q, beta, p, resid, var = _quaternion_update(q, beta, p, q_m, v, R=_hashable(m.R))
             innovations.append(resid)
-            variances.append(diag_of(S, 3))
+            variances.append(var)
 
         for m in self.vectors:
             v = flag(meas, m.sensor)
-            b = bk.safe_normalize(get(meas, f"{m.sensor}.{m.output}", "measurement"))
+            b = get(meas, f"{m.sensor}.{m.output}", "measurement")
             r_raw = get(refs, m.reference, "reference")
-            r = bk.safe_normalize(r_raw)
-            b_hat = bk.matmul(quat_to_dcm(q), r)
-            Sk = bk.skew(b_hat)
-            H = bk.hstack(*[Sk[:, i] for i in range(3)], *[zero33[:, i] for i in range(3)])
-            sig = m.sigma(r_raw)
-            R = (sig * sig) * bk.eye(3)
-            K, S = gated_gain(P, H, R, v)
-            resid = v * (b - b_hat)
-            dx = bk.matmul(K, resid)
-            q, beta, P = self._reset(q, beta, dx), beta + dx[3:6], joseph_update(P, K, H, R)
+            if bk.is_structural_zero(v):
+                var = _vector_innovation_variance(q, p, r_raw, m.sigma(r_raw))
+                q, resid = q / bk.norm(q), bk.zeros(3, like=v)
+            else:
+                q, beta, p, resid, var = _vector_update(q, beta, p, b, r_raw, m.sigma(r_raw), v)
             innovations.append(resid)
-            variances.append(diag_of(S, 3))
+            variances.append(var)
         return EstimatorUpdate(
-            x_post=bk.concat(q, beta, pack_sym(P, 6)),
+            x_post=bk.concat(q, beta, p),
             innovation=bk.concat(*innovations),
             innovation_variance=bk.concat(*variances),
         )
@@ -231,18 +222,75 @@ class MEKF(Estimator):
 
     def predict(self, x_post, meas: dict, dt: float, *, inputs: dict | None = None):
         """Gyro-driven propagation: exact quaternion transition, closed-form Phi, Farrenkopf Q."""
-        q, beta = x_post[0:4], x_post[4:7]
-        P = unpack_sym(x_post[7 : 7 + n_sym(6)], 6)
-        omega_hat = self._omega_hat(beta, meas)
-        q_next = quat_propagate(q, omega_hat, dt)
-        Phi = error_transition(omega_hat, dt)
-        P_next = bk.matmul(Phi, bk.matmul(P, bk.transpose(Phi))) + self.process_noise(dt)
-        P_next = 0.5 * (P_next + bk.transpose(P_next))
-        return bk.concat(q_next, beta, pack_sym(P_next, 6))
+        omega_hat = self._omega_hat(x_post[4:7], meas)
+        return _propagate(x_post, omega_hat, dt=float(dt), Q=_hashable(self.process_noise(dt)))
 
-    @staticmethod
-    def _reset(q, beta, dx):
-        """Multiplicative reset ``q+ = normalise(q + 1/2 Xi(q) dtheta)`` (M&C eq. 6.58, brute force normalisation)."""
-        dth = bk.vec(dx[0], dx[1], dx[2])
-        q_new = q + 0.5 * bk.matmul(xi_matrix(q), dth)
-        return q_new / bk.norm(q_new)
+
+
+# The update and propagation are shared functions (:func:`adcs_opt.backend.shared_function`): in
+# generated code each has one body, called once per sensor and from both the full and quiet tick.
+
+
+def _hashable(M) -> tuple:
+    """A constant matrix as nested tuples (a shared function's keyword constant)."""
+    return tuple(map(tuple, np.atleast_2d(np.asarray(M, float))))
+
+
+def _reset(q, dx):
+    """Multiplicative reset ``q+ = normalise(q + 1/2 Xi(q) dtheta)`` (M&C eq. 6.58, brute force normalisation)."""
+    dth = bk.vec(dx[0], dx[1], dx[2])
+    q_new = q + 0.5 * bk.matmul(xi_matrix(q), dth)
+    return q_new / bk.norm(q_new)
+
+
+def _measurement_update(q, beta, P, H, R, resid, v):
+    K, S = gated_gain(P, H, R, v)
+    dx = bk.matmul(K, resid)
+    return _reset(q, dx), beta + bk.vec(dx[3], dx[4], dx[5]), pack_sym(joseph_update(P, K, H, R), 6), diag_of(S, 3)
+
+
+@bk.shared_function("mekf_quaternion_update")
+def _quaternion_update(q, beta, p, q_m, v, *, R):
+    """Star-tracker update: residual ``2 sgn vec(q_meas (x) q^-1)``, ``H = [I 0]``, then the reset."""
+    dq = quat_mul(q_m, quat_conj(q))
+    sgn = bk.where(dq[3] < 0, -1.0, 1.0)
+    resid = v * 2.0 * sgn * bk.vec(dq[0], dq[1], dq[2])
+    H = np.hstack([np.eye(3), np.zeros((3, 3))])
+    q_new, beta_new, p_new, var = _measurement_update(q, beta, unpack_sym(p, 6), H, np.asarray(R), resid, v)
+    return q_new, beta_new, p_new, resid, var
+
+
+def _vector_model(q, p, r_raw, sigma):
+    """Predicted unit vector ``b_hat = A(q) r``, ``H = [[b_hat x], 0]``, ``R = sigma^2 I`` and ``P``."""
+    b_hat = bk.matmul(quat_to_dcm(q), bk.safe_normalize(r_raw))
+    Sk = bk.skew(b_hat)
+    zero33 = np.zeros((3, 3))
+    H = bk.hstack(*[Sk[:, i] for i in range(3)], *[zero33[:, i] for i in range(3)])
+    return b_hat, H, (sigma * sigma) * bk.eye(3), unpack_sym(p, 6)
+
+
+def _vector_innovation_variance(q, p, r_raw, sigma):
+    """Diagonal of ``S = H P H^T + R`` of a vector measurement (no update)."""
+    _, H, R, P = _vector_model(q, p, r_raw, sigma)
+    return diag_of(bk.matmul(H, bk.matmul(P, bk.transpose(H))) + R, 3)
+
+
+@bk.shared_function("mekf_vector_update")
+def _vector_update(q, beta, p, b_meas, r_raw, sigma, v):
+    """Vector update (M&C eq. 6.38-6.40): ``H = [[A(q) r x], 0]``, isotropic noise ``sigma``, then the reset."""
+    b_hat, H, R, P = _vector_model(q, p, r_raw, sigma)
+    resid = v * (bk.safe_normalize(b_meas) - b_hat)
+    q_new, beta_new, p_new, var = _measurement_update(q, beta, P, H, R, resid, v)
+    return q_new, beta_new, p_new, resid, var
+
+
+@bk.shared_function("mekf_propagate")
+def _propagate(x_post, omega_hat, *, dt, Q):
+    """Exact quaternion transition, closed-form Phi, Farrenkopf Q over ``dt``."""
+    q, beta = x_post[0:4], x_post[4:7]
+    P = unpack_sym(x_post[7 : 7 + n_sym(6)], 6)
+    q_next = quat_propagate(q, omega_hat, dt)
+    Phi = error_transition(omega_hat, dt)
+    P_next = bk.matmul(Phi, bk.matmul(P, bk.transpose(Phi))) + np.asarray(Q)
+    P_next = 0.5 * (P_next + bk.transpose(P_next))
+    return bk.concat(q_next, beta, pack_sym(P_next, 6))

@@ -23,12 +23,15 @@ angle between the estimated body frame and the target frame).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.fsw.block import BlockStep, FswBlock, FswContext
 from adcs_opt.models.attitude import quat_conj, quat_mul, quat_to_dcm
 from adcs_opt.models.plant import Signal
+from adcs_opt.synthesis.magnetic import input_matrix_coefficients
 
 
 def quaternion_error(q_BI, q_RI):
@@ -128,45 +131,66 @@ class MagneticLQR(FswBlock):
         self.states = (Signal("gain", n_u * n_x, "-"),)
 
     def gain(self, B_B):
-        """``K(B_B) = (R + B_d^T P B_d)^-1 B_d^T P A_d`` with ``B_d = Gamma B(B_B)`` (u = -K x)."""
-        d = self.design
-        Bu = d.input_matrix(B_B)
-        if not bk.is_symbolic(B_B):
-            Bu = np.asarray(Bu)
-        Bd = bk.matmul(d.Gamma, Bu)
-        PB = bk.matmul(d.P, Bd)
-        H = d.R + bk.matmul(bk.transpose(Bd), PB)
-        rhs = bk.matmul(bk.transpose(PB), d.A_d)
+        """``K(B_B) = (R + B_d^T P B_d)^-1 B_d^T P A_d`` with ``B_d = Gamma B(B_B)`` (u = -K x).
+
+        ``B(B_B)`` is affine in the field (:func:`~adcs_opt.synthesis.magnetic.input_matrix_coefficients`),
+        so ``H = R + B_d^T P B_d`` is a quadratic and ``B_d^T P A_d`` a linear polynomial in ``B_B`` whose
+        matrix coefficients are computed once, in double: on board the gain costs the polynomials and
+        one small LDL^T solve instead of the products through the n x n ``P`` and a QR.
+        """
+        H0, H1, H2, N0, N1 = self._gain_polynomials
+        b = [B_B[k] for k in range(3)]
+        H = H0 + sum(b[k] * H1[k] for k in range(3)) + sum(b[k] * b[l] * H2[(k, l)] for (k, l) in H2)
+        rhs = N0 + sum(b[k] * N1[k] for k in range(3))
         # Solved with symmetric diagonal scaling: H's diagonal spans ~1e6 (dipole vs wheel-torque
         # weights), which a float32 build of the flight software could not resolve unscaled.
         n = H.shape[0]
         s = bk.vec(*[1.0 / bk.sqrt(H[i, i]) for i in range(n)])
         Hs = bk.mat([[s[i] * H[i, j] * s[j] for j in range(n)] for i in range(n)])
         rhs_s = bk.mat([[s[i] * rhs[i, j] for j in range(rhs.shape[1])] for i in range(n)])
-        Ks = bk.solve(Hs, rhs_s)
+        Ks = bk.solve_spd(Hs, rhs_s)
         return bk.mat([[s[i] * Ks[i, j] for j in range(rhs.shape[1])] for i in range(n)])
+
+    @functools.cached_property
+    def _gain_polynomials(self):
+        """``H(b) = H0 + b_k H1[k] + b_k b_l H2[k, l]`` (k <= l) and ``B_d^T P A_d = N0 + b_k N1[k]``."""
+        d = self.design
+        B0, dB = input_matrix_coefficients(d)
+        G0 = d.Gamma @ B0
+        G = [d.Gamma @ dB[k] for k in range(3)]
+        P = np.asarray(d.P, float)
+        H0 = np.asarray(d.R, float) + G0.T @ P @ G0
+        H1 = [G0.T @ P @ G[k] + G[k].T @ P @ G0 for k in range(3)]
+        H2 = {
+            (k, l): G[k].T @ P @ G[k] if k == l else G[k].T @ P @ G[l] + G[l].T @ P @ G[k]
+            for k in range(3)
+            for l in range(k, 3)
+        }
+        PA = P @ np.asarray(d.A_d, float)
+        return H0, H1, H2, G0.T @ PA, [G[k].T @ PA for k in range(3)]
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         q = ctx.get("att.q_BI", reader=self.name)
         w = ctx.get("att.omega_BI_B", reader=self.name)
-        q_e = quaternion_error(q, ctx.get("target.q_RI", reader=self.name))
-        w_e = w - bk.matmul(quat_to_dcm(q_e), ctx.get("target.omega_RI_R", reader=self.name))
-        sgn = bk.where(q_e[3] < 0, -1.0, 1.0)
-        theta = 2.0 * sgn * bk.vec(q_e[0], q_e[1], q_e[2])
-        parts = [theta, w_e]
-        if self.n_wheels:
-            speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name)
-            h_w = self.J_rotor * (speed + bk.matmul(self.G_B.T, w))
-            parts.append(h_w - self.design.h_wheel0)
-        x_err = bk.concat(*parts)
         n_u, n_x = self._gain_shape
         if ctx.quiet:
             K_vec = x
         else:
             K = self.gain(ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name))
             K_vec = bk.vec(*[K[i, j] for j in range(n_x) for i in range(n_u)])
-        K = bk.mat([[K_vec[j * n_u + i] for j in range(n_x)] for i in range(n_u)])
-        u = -bk.matmul(K, x_err)
+        speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name) if self.n_wheels else 0.0 * w[0]
+        u, error = _lqr_feedback(
+            q,
+            w,
+            ctx.get("target.q_RI", reader=self.name),
+            ctx.get("target.omega_RI_R", reader=self.name),
+            speed,
+            K_vec,
+            n_u=n_u,
+            J_rotor=self.J_rotor,
+            G_B=() if self.G_B is None else tuple(map(tuple, self.G_B)),
+            h_wheel0=tuple(np.atleast_1d(np.asarray(self.design.h_wheel0, float))) if self.n_wheels else (),
+        )
         gate = ctx.get("att.valid", reader=self.name)
         if ctx.has("mode.nominal"):
             gate = gate * ctx.get("mode.nominal")
@@ -176,5 +200,25 @@ class MagneticLQR(FswBlock):
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
         return BlockStep(
-            x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error_angle(q_e)}
+            x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error}
         )
+
+
+@bk.shared_function("magnetic_lqr_feedback")
+def _lqr_feedback(q_BI, omega_BI_B, q_RI, omega_RI_R, speed, K_vec, *, n_u, J_rotor, G_B, h_wheel0):
+    """``u = -K x`` with ``x = [theta, omega_e, h_w - h_w0]`` (:class:`MagneticLQR`) and the error angle.
+
+    ``K_vec`` is the gain column-major; ``G_B`` (rows of the 3 x N spin-axis matrix) and ``h_wheel0``
+    are empty without wheels.
+    """
+    q_e = quaternion_error(q_BI, q_RI)
+    w_e = omega_BI_B - bk.matmul(quat_to_dcm(q_e), omega_RI_R)
+    sgn = bk.where(q_e[3] < 0, -1.0, 1.0)
+    parts = [2.0 * sgn * bk.vec(q_e[0], q_e[1], q_e[2]), w_e]
+    if G_B:
+        G = np.asarray(G_B, float)
+        parts.append(J_rotor * (speed + bk.matmul(G.T, omega_BI_B)) - np.asarray(h_wheel0, float))
+    x_err = bk.concat(*parts)
+    n_x = 6 + (len(h_wheel0) if G_B else 0)
+    K = bk.mat([[K_vec[j * n_u + i] for j in range(n_x)] for i in range(n_u)])
+    return -bk.matmul(K, x_err), error_angle(q_e)

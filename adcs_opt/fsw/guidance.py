@@ -48,9 +48,12 @@ class NadirTarget(FswBlock):
     logs = TARGET_LOGS
 
     def step(self, ctx: FswContext, x) -> BlockStep:
-        r = ctx.get("ref.r_I", reader=self.name)
-        v = ctx.get("ref.v_I", reader=self.name)
-        q = lvlh_quat_OI(r, v)
-        n = bk.norm(bk.cross(r, v)) / bk.dot(r, r)
-        w = bk.vec(0.0 * n, -n, 0.0 * n)
+        q, w = nadir_target(ctx.get("ref.r_I", reader=self.name), ctx.get("ref.v_I", reader=self.name))
         return BlockStep(publish={"target.q_RI": q, "target.omega_RI_R": w}, logs={"q_RI": q, "omega_RI_R": w})
+
+
+@bk.shared_function("nadir_target")
+def nadir_target(r_I, v_I):
+    """LVLH target ``q_RI`` and its rate ``omega_RI_R = (0, -n, 0)``, ``n = |r x v| / |r|^2`` [rad/s]."""
+    n = bk.norm(bk.cross(r_I, v_I)) / bk.dot(r_I, r_I)
+    return lvlh_quat_OI(r_I, v_I), bk.vec(0.0 * n, -n, 0.0 * n)

@@ -103,9 +103,10 @@ class OnboardStep:
     reset: Any
 
 
-def rk4_orbit_step(r_I, v_I, h: float):
-    """One RK4 step of ``r_dot = v``, ``v_dot = a_J2(r)`` over ``h`` [s]."""
-    a = two_body_j2_acceleration
+@bk.shared_function("onboard_orbit_rk4")
+def rk4_orbit_step(r_I, v_I, *, h: float):
+    """One RK4 step of ``r_dot = v``, ``v_dot = a_J2(r)`` over ``h`` [s] (one body in generated code)."""
+    a = _j2_acceleration
     k1r, k1v = v_I, a(r_I)
     k2r, k2v = v_I + 0.5 * h * k1v, a(r_I + 0.5 * h * k1r)
     k3r, k3v = v_I + 0.5 * h * k2v, a(r_I + 0.5 * h * k2r)
@@ -113,6 +114,9 @@ def rk4_orbit_step(r_I, v_I, h: float):
     r_next = r_I + h / 6.0 * (k1r + 2 * k2r + 2 * k3r + k4r)
     v_next = v_I + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return r_next, v_next
+
+
+_j2_acceleration = bk.shared_function("onboard_j2_acceleration")(two_body_j2_acceleration)
 
 
 class OnboardComputer:
@@ -173,7 +177,7 @@ class OnboardComputer:
         h = dt / self.config.n_substeps
         r_n, v_n = r, v
         for _ in range(self.config.n_substeps):
-            r_n, v_n = rk4_orbit_step(r_n, v_n, h)
+            r_n, v_n = rk4_orbit_step(r_n, v_n, h=h)
         since_next = bk.where(since >= _NEVER_RESET_S, _NEVER_RESET_S, since + dt)
         return OnboardStep(x_next=bk.concat(r_n, v_n, since_next), refs=refs, reset=do_reset)
 

@@ -166,6 +166,9 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
     """
     N = coeffs.degree
     g, h = coeffs.g, coeffs.h
+    if bk.is_symbolic(r_m, cos_theta, sin_theta, cos_phi, sin_phi) and isinstance(g, np.ndarray):
+        B_r, B_t, B_p = _synthesis_loop(N, g.shape, g.tobytes(), h.tobytes())(r_m, cos_theta, sin_theta, cos_phi, sin_phi)
+        return SphericalField(B_r=B_r, B_theta=B_t, B_phi=B_p)
     ct, st = cos_theta, sin_theta
     # cos(m phi), sin(m phi) by the angle-addition recursion.
     cm, sm = [1.0 + 0.0 * cos_phi, cos_phi], [0.0 * sin_phi, sin_phi]
@@ -207,6 +210,90 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
         P_prev2, dP_prev2, R_prev2 = P_prev, dP_prev, R_prev
         P_prev, dP_prev, R_prev = P, dP, R
     return SphericalField(B_r=B_r, B_theta=B_t, B_phi=B_p)
+
+
+# ----------------------------------------------------------------------------- the synthesis as a loop
+# On symbols with numeric coefficients (the on-board model) the synthesis above becomes a loop over
+# the degree: one SX step of fixed width N + 1 (orders m = 0..N, masked where m > n), folded N times
+# over a constant table of the recursion's coefficients. The generated C holds one degree and a loop
+# instead of the ~N^2 unrolled terms; the operations per term are those above, in the same order
+# (the terms beyond the degree are exact zeros), so the value equals the unrolled synthesis to
+# round-off (measured: within 1e-15 relative, mostly bit for bit).
+
+
+@functools.lru_cache(maxsize=16)
+def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: bytes):
+    import casadi as ca
+
+    M = N + 1
+    g = np.frombuffer(g_bytes).reshape(shape)
+    h = np.frombuffer(h_bytes).reshape(shape)
+    # Table column n-1 for degree n: a1, a2, g_n, h_n (orders 0..N, zero where m > n), k_n, n + 1.
+    m = np.arange(M, dtype=float)
+    cols = []
+    for n in range(1, N + 1):
+        below = m < n
+        den = np.sqrt(np.where(below, n * n - m * m, 1.0))
+        a1 = np.where(below, (2.0 * n - 1.0) / den, 0.0)
+        a2 = np.where(below, np.sqrt(np.where(below, np.maximum((n - 1.0) ** 2 - m * m, 0.0), 0.0)) / den, 0.0)
+        k_n = 1.0 if n == 1 else math.sqrt((2.0 * n - 1.0) / (2.0 * n))
+        gn = np.where(m <= n, g[n, :M] if g.shape[1] >= M else 0.0, 0.0)
+        hn = np.where(m <= n, h[n, :M] if h.shape[1] >= M else 0.0, 0.0)
+        cols.append(np.concatenate([a1, a2, gn, hn, [k_n, n + 1.0]]))
+    table = np.stack(cols, axis=1)
+
+    # Accumulator: P, dP, R of degrees n-1 and n-2, B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta,
+    # a/r, the degree n - 1, cos/sin m phi.
+    x = ca.SX.sym("x", 6 * M + 8 + 2 * M)
+    row = ca.SX.sym("row", table.shape[0])
+    P1, dP1, R1, P2, dP2, R2 = (x[i * M : (i + 1) * M] for i in range(6))
+    B_r, B_t, B_p, ar_pow, ct, st, ar, n_prev = (x[6 * M + i] for i in range(8))
+    cm, sm = x[6 * M + 8 : 7 * M + 8], x[7 * M + 8 :]
+    a1, a2, gn, hn = (row[i * M : (i + 1) * M] for i in range(4))
+    k_n, n1 = row[4 * M], row[4 * M + 1]
+    n_deg = n_prev + 1.0
+    mm = ca.DM(m)
+    diag = ca.if_else(mm == n_deg, 1.0, 0.0)  # elementwise on the constant orders
+    first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
+
+    def shift(v):  # v[m - 1] at m (zero at m = 0)
+        return ca.vertcat(0.0, v[0 : M - 1])
+
+    # a1 = a2 = 0 where m >= n, so the recursion terms vanish there without a mask (exact zeros);
+    # R at m = 0 is never used (the east sum starts at m = 1).
+    P = (a1 * ct * P1 - a2 * P2) + diag * (k_n * st * shift(P1))
+    dP = (a1 * (ct * dP1 - st * P1) - a2 * dP2) + diag * (k_n * (ct * shift(P1) + st * shift(dP1)))
+    R = (a1 * ct * R1 - a2 * R2) + diag * ca.if_else(first > 0.5, 1.0, k_n * st * shift(R1))
+    ar_pow = ar_pow * ar
+    s_r = s_t = s_p = 0.0
+    for k in range(M):
+        cos_term = gn[k] * cm[k] + hn[k] * sm[k]
+        s_r = s_r + cos_term * P[k]
+        s_t = s_t + cos_term * dP[k]
+        if k >= 1:
+            s_p = s_p + mm[k] * (gn[k] * sm[k] - hn[k] * cm[k]) * R[k]
+    x_next = ca.vertcat(
+        P, dP, R, P1, dP1, R1, B_r + n1 * ar_pow * s_r, B_t - ar_pow * s_t, B_p + ar_pow * s_p, ar_pow, ct, st, ar, n_deg, cm, sm
+    )
+    degree_step = ca.Function(f"igrf_degree_step_{N}", [x, row], [x_next])
+
+    r, c_t, s_t_, c_p, s_p_ = (ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
+    cmv, smv = [1.0 + 0.0 * c_p, c_p], [0.0 * s_p_, s_p_]
+    for k in range(2, M):
+        cmv.append(cmv[k - 1] * c_p - smv[k - 1] * s_p_)
+        smv.append(smv[k - 1] * c_p + cmv[k - 1] * s_p_)
+    a_r = IGRF_RADIUS_M / r
+    x0 = ca.vertcat(1.0 + 0.0 * c_t, ca.SX.zeros(6 * M - 1 + 3), a_r * a_r, c_t, s_t_, a_r, 0.0, *cmv[:M], *smv[:M])
+    start = ca.Function(f"igrf_start_{N}", [r, c_t, s_t_, c_p, s_p_], [x0])
+
+    ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
+    x_final = degree_step.fold(N)(start(*ins), ca.DM(table))
+    return ca.Function(
+        f"igrf_synthesis_{N}",
+        ins,
+        [x_final[6 * M], x_final[6 * M + 1], x_final[6 * M + 2]],
+        {"never_inline": True},
+    )
 
 
 def _spherical_of_ecef(r_E):
