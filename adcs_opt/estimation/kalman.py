@@ -261,18 +261,30 @@ def symmetrize(P):
 
 
 def joseph_update(P, K, H, R):
-    """``(I - K H) P (I - K H)^T + K R K^T``, symmetrised."""
-    n = P.shape[0]
-    IKH = bk.eye(n) - bk.matmul(K, H)
-    P_new = bk.matmul(IKH, bk.matmul(P, bk.transpose(IKH))) + bk.matmul(K, bk.matmul(R, bk.transpose(K)))
-    return symmetrize(P_new)
+    """``(I - K H) P (I - K H)^T + K R K^T``, symmetric.
+
+    Associated as ``X = P - K (H P)``, then ``X - (X H^T) K^T + (K R) K^T`` on the upper triangle
+    (mirrored), so that on symbols the zeros of ``H`` (an attitude measurement does not see the bias)
+    drop out of the code: the Joseph form's value at a third of the operations of the 6 x 6 products.
+    """
+    n, m = P.shape[0], R.shape[0]
+    X = P - bk.matmul(K, bk.matmul(H, P))
+    XHt = bk.matmul(X, bk.transpose(H))
+    KR = bk.matmul(K, R)
+    rows = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            rows[i][j] = rows[j][i] = X[i, j] - sum(XHt[i, k] * K[j, k] for k in range(m)) + sum(
+                KR[i, k] * K[j, k] for k in range(m)
+            )
+    return bk.mat(rows)
 
 
 def gated_gain(P, H, R, valid):
-    """Kalman gain ``v P H^T S^-1`` and the innovation covariance ``S = H P H^T + R``."""
+    """Kalman gain ``v P H^T S^-1`` and the innovation covariance ``S = H P H^T + R`` (LDL^T solve: S is SPD)."""
     PHt = bk.matmul(P, bk.transpose(H))
     S = symmetrize(bk.matmul(H, PHt) + R)
-    K = bk.transpose(bk.solve(S, bk.transpose(PHt)))
+    K = bk.transpose(bk.solve_spd(S, bk.transpose(PHt)))
     return valid * K, S
 
 
