@@ -140,16 +140,20 @@ class MagneticLQR(FswBlock):
         """
         H0, H1, H2, N0, N1 = self._gain_polynomials
         b = [B_B[k] for k in range(3)]
-        H = H0 + sum(b[k] * H1[k] for k in range(3)) + sum(b[k] * b[l] * H2[(k, l)] for (k, l) in H2)
+        n = H0.shape[0]
+
+        def h(i, j):  # one entry of the symmetric H (the upper triangle is evaluated, mirrored)
+            i, j = min(i, j), max(i, j)
+            return H0[i, j] + sum(b[k] * H1[k][i, j] for k in range(3)) + sum(
+                b[k] * b[l] * H2[(k, l)][i, j] for (k, l) in H2
+            )
+
+        upper = {(i, j): h(i, j) for i in range(n) for j in range(i, n)}
+        H = bk.mat([[upper[(min(i, j), max(i, j))] for j in range(n)] for i in range(n)])
         rhs = N0 + sum(b[k] * N1[k] for k in range(3))
-        # Solved with symmetric diagonal scaling: H's diagonal spans ~1e6 (dipole vs wheel-torque
-        # weights), which a float32 build of the flight software could not resolve unscaled.
-        n = H.shape[0]
-        s = bk.vec(*[1.0 / bk.sqrt(H[i, i]) for i in range(n)])
-        Hs = bk.mat([[s[i] * H[i, j] * s[j] for j in range(n)] for i in range(n)])
-        rhs_s = bk.mat([[s[i] * rhs[i, j] for j in range(rhs.shape[1])] for i in range(n)])
-        Ks = bk.solve_spd(Hs, rhs_s)
-        return bk.mat([[s[i] * Ks[i, j] for j in range(rhs.shape[1])] for i in range(n)])
+        # LDL^T needs no pivoting (H is positive definite) and, unlike QR, is insensitive to the
+        # ~1e6 spread of H's diagonal (dipole vs wheel-torque weights) in a float32 build.
+        return bk.solve_spd(H, rhs)
 
     @functools.cached_property
     def _gain_polynomials(self):
