@@ -322,7 +322,7 @@ def shared_function(name: str):
                 out = fn(*syms, **constants)
                 single = not isinstance(out, tuple)
                 outs = [ca.SX(o) for o in ((out,) if single else out)]
-                f = ca.Function(f"{name}_{len(traced)}", syms, outs, {"never_inline": True})
+                f = ca.Function(f"{name}_{len(traced)}", syms, outs, {"never_inline": True, "cse": True})
                 if f.has_free():
                     raise ValueError(f"shared function {name!r} has free symbols: {f.get_free()}")
                 traced[key] = (f, single)

@@ -164,7 +164,12 @@ class FlightSoftware:
         y = ca.SX.sym("y", self.n_measurements)
         x_next, u, logs = self.step(t, x, y, quiet=quiet)
         f = ca.Function(
-            name, [t, x, y], [ca.SX(x_next), ca.SX(u), ca.SX(logs)], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"]
+            name,
+            [t, x, y],
+            [ca.SX(x_next), ca.SX(u), ca.SX(logs)],
+            ["t", "x_fsw", "y"],
+            ["x_fsw_next", "u", "logs"],
+            {"cse": True},  # merges repeated subexpressions of the blocks: same values, fewer operations
         )
         if f.has_free():
             raise FlightSoftwareError(f"flight software has free symbols: {f.get_free()}")

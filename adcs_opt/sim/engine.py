@@ -48,7 +48,7 @@ from adcs_opt.models.context import ENV_SIZE
 from adcs_opt.models.plant import Plant
 from adcs_opt.sim.compile import CompilationError, CompilerWarning, native_or_vm
 from adcs_opt.sim.environment_knots import EnvironmentKnots
-from adcs_opt.sim.integrators import stage_environment
+from adcs_opt.sim.integrators import environment_windows, stage_environment
 from adcs_opt.sim.loop import LOGGED_ENV_FIELDS, LOGGED_ENV_INDEX, ClosedLoop, logged_env_columns
 from adcs_opt.sim.native_loop import NativeLoop, VMLoop
 
@@ -208,9 +208,9 @@ def run(
     env_source = sim.reused(
         "environment", (sim.orbit, sim.environment, sim.environment_step_s, sim.step_s), lambda: environment_source(sim)
     )
+    chunk_fn = stepper = None
     if engine == "compiled":
         chunk_fn = sim.reused("compiled_loop", (loop, sim.compile), lambda: _compiled_loop(loop, sim.compile))
-        stepper = None
     else:
         stepper = _ReferenceStepper(loop, sim.compile, sim.flight_software_library)
     build_time = time.perf_counter() - t_build
@@ -227,7 +227,7 @@ def run(
 
     def emit(r0: int, block: np.ndarray) -> None:
         nonlocal output_time
-        block = np.array(block, dtype=float)  # a copy: the native buffer is reused by the next chunk
+        block = np.asarray(block, dtype=float)  # every chunk's rows are a fresh array (masked in place)
         _mask_absent_estimates(block, columns)
         if on_rows is not None:
             t_out = time.perf_counter()
@@ -251,13 +251,18 @@ def run(
                 raise SimulationDiverged(
                     f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape"
                 )
-            e3s = stage_environment(env, loop.substeps, ticks_chunk)
             # Tick-major draws: the stream does not depend on the chunk length.
             noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
-            if stepper is None:
+            if isinstance(chunk_fn, NativeLoop) and loop.substeps == 1:
+                buffer, stride = environment_windows(env)
+                acc_next, rows = chunk_fn(acc, buffer, noise, sim.plant.p0, rows_chunk, log_every, e3s_stride=stride)
+                rows = rows.T  # a fresh (rows, columns) array
+            elif stepper is None:
+                e3s = stage_environment(env, loop.substeps, ticks_chunk)
                 acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
                 rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
             else:
+                e3s = stage_environment(env, loop.substeps, ticks_chunk)
                 acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
             n_new = min(rows_chunk, n_rows_total - r0)
             x_rows = rows[:n_new, : loop.nx]

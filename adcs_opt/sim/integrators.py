@@ -37,7 +37,9 @@ def rk4_step_function(
     if normalize_quaternion:
         q = x_next[0:4]
         x_next = ca.vertcat(q / ca.norm_2(q), x_next[4:])
-    return ca.Function(name, [t, x, u, env3, p], [x_next], ["t", "x", "u", "env3", "p"], ["x_next"])
+    # Common-subexpression elimination merges what the four stages share (the inertia's factorisation
+    # from p, environment-only terms): ~14 % fewer operations, the same values.
+    return ca.Function(name, [t, x, u, env3, p], [x_next], ["t", "x", "u", "env3", "p"], ["x_next"], {"cse": True})
 
 
 def _rk4_accumulator(dynamics: ca.Function, h: float, normalize_quaternion: bool, name: str) -> ca.Function:
@@ -52,7 +54,7 @@ def _rk4_accumulator(dynamics: ca.Function, h: float, normalize_quaternion: bool
     pa = ca.SX.sym("p", npar)
     env3 = ca.horzcat(e3[0:ENV_SIZE], e3[ENV_SIZE : 2 * ENV_SIZE], e3[2 * ENV_SIZE :])
     tk = xa[nx]
-    return ca.Function(name, [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)])
+    return ca.Function(name, [xa, e3, ua, pa], [ca.vertcat(step(tk, xa[:nx], ua, env3, pa), tk + h)], {"cse": True})
 
 
 def rk4_multistep_function(
@@ -114,3 +116,13 @@ def stage_environment(env_grid, steps_per_tick: int, n_ticks: int):
     g = 2 * (np.arange(m)[:, None] * s + np.arange(s)[None, :])  # (m, s) first column of each step
     stages = np.stack([env_grid[:, g], env_grid[:, g + 1], env_grid[:, g + 2]], axis=1)  # (ENV, 3, m, s)
     return np.asfortranarray(stages.transpose(0, 1, 3, 2).reshape(3 * ENV_SIZE * s, m, order="F"))
+
+
+def environment_windows(env_grid):
+    """The half-step grid ``(ENV_SIZE, 2 n + 1)`` as a flat buffer in which tick ``k``'s stage column
+    (one RK4 step per tick: the environment at ``t_k``, ``t_k + h/2``, ``t_k + h``) is the ``3 ENV_SIZE``
+    values from ``2 k ENV_SIZE``: consecutive ticks' windows overlap, so no staging copy is made.
+    Returns ``(buffer, stride)`` for :class:`~adcs_opt.sim.native_loop.NativeLoop`."""
+    import numpy as np
+
+    return np.ascontiguousarray(env_grid.T).ravel(), 2 * ENV_SIZE

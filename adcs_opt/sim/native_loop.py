@@ -18,9 +18,11 @@ from adcs_opt.sim.compile import CompilationError, _shared_library
 
 _DRIVER = r"""
 
-/* Closed-loop chunk driver: row r is the logged tick r * log_every; acc is copied between ticks. */
+/* Closed-loop chunk driver: row r is the logged tick r * log_every; acc is copied between ticks.
+   Tick k reads its environment at e3s + k * e3s_stride: the stage columns one after the other
+   (stride n_e3s), or overlapping windows of the half-step grid (one RK4 step per tick). */
 CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, const casadi_real* noise,
-    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_real* acc_out, casadi_real* rows,
+    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_int e3s_stride, casadi_real* acc_out, casadi_real* rows,
     casadi_int* iw, casadi_real* w) {{
   const casadi_real* arg[{sz_arg}];
   casadi_real* res[{sz_res}];
@@ -30,7 +32,7 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
   for (r = 0; r < n_rows; ++r) {{
     for (j = 0; j < log_every; ++j, ++k) {{
       arg[0] = a0;
-      arg[1] = e3s + k * {n_e3s};
+      arg[1] = e3s + k * e3s_stride;
       arg[2] = noise + k * {n_noise};
       arg[3] = p;
       res[0] = a1;
@@ -82,21 +84,29 @@ class NativeLoop:
         self._iw = np.zeros(max(plain.sz_iw(), logged.sz_iw(), 1), dtype=np.int64)
         self._w = np.zeros(max(plain.sz_w(), logged.sz_w(), 1), dtype=np.float64)
 
-    def __call__(self, acc0, e3s, noise, p, rows: int, log_every: int):
+    def __call__(self, acc0, e3s, noise, p, rows: int, log_every: int, *, e3s_stride: int | None = None):
+        """``e3s``: the ``(n_e3s, ticks)`` stage columns, or with ``e3s_stride`` a flat buffer whose
+        tick ``k`` starts at ``k * e3s_stride`` (:func:`adcs_opt.sim.integrators.environment_windows`)."""
         ticks = rows * log_every
         acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
-        e3s = np.asfortranarray(e3s, dtype=np.float64)
         noise = np.asfortranarray(noise, dtype=np.float64)
         p = np.ascontiguousarray(p, dtype=np.float64)
+        if e3s_stride is None:
+            e3s = np.asfortranarray(e3s, dtype=np.float64)
+            e3s_stride, e3s_need = self.n_e3s, self.n_e3s * ticks
+        else:
+            e3s = np.ascontiguousarray(e3s, dtype=np.float64).ravel()
+            e3s_need = (ticks - 1) * int(e3s_stride) + self.n_e3s
         shapes = (
-            (acc0.size, self.n_acc),
-            (e3s.size, self.n_e3s * ticks),
-            (noise.size, self.n_noise * ticks),
-            (p.size, self.n_p),
+            (acc0.size, self.n_acc, "acc0"),
+            (noise.size, self.n_noise * ticks, "noise"),
+            (p.size, self.n_p, "p"),
         )
-        for (got, want), what in zip(shapes, ("acc0", "e3s", "noise", "p")):
+        for got, want, what in shapes:
             if got != want:
                 raise ValueError(f"NativeLoop: {what} has {got} values, needs {want}")
+        if e3s.size < e3s_need:
+            raise ValueError(f"NativeLoop: e3s has {e3s.size} values, needs {e3s_need}")
         acc_out = np.empty(self.n_acc)
         out = np.empty((self.n_row, rows), order="F")
         ptr = ctypes.c_void_p
@@ -107,6 +117,7 @@ class NativeLoop:
             ptr(p.ctypes.data),
             ctypes.c_longlong(rows),
             ctypes.c_longlong(log_every),
+            ctypes.c_longlong(e3s_stride),
             ptr(acc_out.ctypes.data),
             ptr(out.ctypes.data),
             ptr(self._iw.ctypes.data),

@@ -58,7 +58,7 @@ def single_sensor_function(layout: SensorLayout, *, nx_plant: int, np_plant: int
     xs = ca.SX.sym("xs", layout.sensor.state_size)
     nz = ca.SX.sym("noise", layout.sensor.noise_size)
     xn, y = f(t, x, env, p, xs, nz)
-    return ca.Function(f"sensor_{layout.name}", [t, x, env, p, xs, nz], [ca.vertcat(xn, y)])
+    return ca.Function(f"sensor_{layout.name}", [t, x, env, p, xs, nz], [ca.vertcat(xn, y)], {"cse": True})
 
 
 def _relayout(layout: SensorLayout) -> SensorLayout:
