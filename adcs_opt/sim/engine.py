@@ -88,6 +88,9 @@ class Simulation:
     r0_I: np.ndarray | None = None  #: a-priori orbit state of the on-board propagator [m]
     v0_I: np.ndarray | None = None  #: [m/s]
     gyro_bias_state: slice | None = None  #: true gyro bias in the sensor states (truth comparison)
+    #: sensors (in the order of ``sensors``) whose ``initial_state`` gives the run's turn-on states, when
+    #: they differ from the layouts' only there (a dispersed gyro turn-on bias); None: the layouts' own
+    initial_sensors: tuple | None = None
     compile: bool = True
     engine: str = "compiled"
     chunk_s: float = 3000.0
@@ -332,7 +335,8 @@ def _compiled_loop(loop: ClosedLoop, use_native: bool):
 
 def _initial_accumulator(sim: Simulation, loop: ClosedLoop, rng: np.random.Generator) -> np.ndarray:
     """``[0, x0_plant, x0_sensors, 0, x0_fsw]``: sensor turn-on states first, then the flight software's."""
-    xs = np.concatenate([lay.sensor.initial_state(rng) for lay in sim.sensors] + [np.zeros(0)])
+    sensors = sim.initial_sensors if sim.initial_sensors is not None else [lay.sensor for lay in sim.sensors]
+    xs = np.concatenate([s.initial_state(rng) for s in sensors] + [np.zeros(0)])
     x_fsw = np.zeros(0)
     if sim.flight_software is not None:
         init = FswInitialConditions(

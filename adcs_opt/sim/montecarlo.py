@@ -117,6 +117,9 @@ def simulation_for(scenario: Scenario, *, nominal: Scenario | None = None):
     from adcs_opt.sim.setup import build_simulation, with_initial_conditions
 
     design = scenario if nominal is None else dataclasses.replace(scenario, spacecraft=nominal.spacecraft)
+    # A dispersed gyro turn-on bias is an initial condition: the nominal's structure, the run's states.
+    if nominal is not None and "sensors" in nominal.sections and "sensors" in design.sections:
+        design = dataclasses.replace(design, sections={**design.sections, "sensors": _with_turn_on_bias_of(design.sections["sensors"], nominal.sections["sensors"])})
     key = _structure_key(design)
     base = _BUILT.get(key)
     if base is None:
@@ -125,7 +128,19 @@ def simulation_for(scenario: Scenario, *, nominal: Scenario | None = None):
             _BUILT.pop(next(iter(_BUILT)))
         _BUILT[key] = base
     true_J = None if nominal is None else scenario.spacecraft.inertia_B
-    return with_initial_conditions(base, scenario, true_inertia_B=true_J)
+    return with_initial_conditions(base, scenario, true_inertia_B=true_J, turn_on_states_of=scenario)
+
+
+def _with_turn_on_bias_of(cfg, nominal_cfg):
+    """``cfg`` with each gyro's ``initial_bias`` as in ``nominal_cfg`` (the structure a run shares)."""
+    nominal = {s.name: s for s in nominal_cfg.sensors}
+    sensors = tuple(
+        dataclasses.replace(s, initial_bias=nominal[s.name].initial_bias)
+        if hasattr(s, "initial_bias") and s.name in nominal
+        else s
+        for s in cfg.sensors
+    )
+    return dataclasses.replace(cfg, sensors=sensors)
 
 
 def run_one(scenario: Scenario, index: int) -> dict[str, Any]:

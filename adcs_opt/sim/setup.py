@@ -171,12 +171,16 @@ def build_simulation(scenario: Scenario, *, compile: bool = True, engine: str = 
     )
 
 
-def with_initial_conditions(sim: Simulation, scenario: Scenario, *, true_inertia_B=None) -> Simulation:
+def with_initial_conditions(
+    sim: Simulation, scenario: Scenario, *, true_inertia_B=None, turn_on_states_of: Scenario | None = None
+) -> Simulation:
     """``sim`` (built for a scenario of the same structure) with the initial attitude, body rate and
     seed of ``scenario``, and optionally a true inertia ``true_inertia_B`` [kg m^2] for the plant (the
     flight software keeps the inertia it was designed with): no rebuilding, the compiled loop and the
     environment are reused. The flight software, sensors and plant must otherwise be those ``scenario``
-    would build; campaigns use it for dispersions of the initial conditions and the inertia."""
+    would build; campaigns use it for dispersions of the initial conditions and the inertia. With
+    ``turn_on_states_of`` the sensors' turn-on states (a gyro's initial bias) are those of that
+    scenario's sensors, which must differ from ``sim``'s in nothing else."""
     import dataclasses
 
     from adcs_opt.models.plant import inertia_to_vector, plant_initial_state
@@ -189,7 +193,15 @@ def with_initial_conditions(sim: Simulation, scenario: Scenario, *, true_inertia
     if true_inertia_B is not None:
         p0[0:6] = inertia_to_vector(true_inertia_B)
     plant = dataclasses.replace(sim.plant, x0=x0, p0=p0)
-    return dataclasses.replace(sim, plant=plant, seed=scenario.simulation.seed)
+    initial_sensors = sim.initial_sensors
+    cfg = None if turn_on_states_of is None else turn_on_states_of.sections.get("sensors")
+    if cfg is not None:
+        from adcs_opt.scenario.sections.sensors import build_sensors
+
+        by_name = {c.name: c for c in sim.plant.components}
+        own = {s.name: s for s in build_sensors(cfg, wheels=by_name.get("wheels"), cmg=by_name.get("cmg"))}
+        initial_sensors = tuple(own[lay.sensor.name] for lay in sim.sensors)
+    return dataclasses.replace(sim, plant=plant, seed=scenario.simulation.seed, initial_sensors=initial_sensors)
 
 
 def _gyro_bias_state(fsw: FlightSoftware, layouts) -> slice | None:

@@ -308,6 +308,22 @@ def test_a_run_is_reproducible_from_its_index_alone(scenario):
     assert "mean_estimation_error_deg" in first and "initial_rate_x [deg/s]" in first
 
 
+def test_runs_with_a_dispersed_gyro_bias_reuse_one_build_and_equal_a_fresh_build(scenario):
+    """The gyro turn-on bias is an initial condition: runs differing in it share one built simulation
+    (one resolve, one LQR design, one environment) and give the rows of a build of their own."""
+    mc._BUILT.clear()
+    fresh = mc.run_one(scenario, 5)
+    mc._BUILT.clear()
+    mc.run_one(scenario, 2)
+    reused = mc.run_one(scenario, 5)
+    assert len(mc._BUILT) == 1
+    assert fresh["completed"], fresh["error"]
+    assert fresh["gyro_bias_x [deg/s]"] != mc.run_one(scenario, 2)["gyro_bias_x [deg/s]"]
+    assert {k: v for k, v in fresh.items() if not mc.is_timing_column(k)} == {
+        k: v for k, v in reused.items() if not mc.is_timing_column(k)
+    }
+
+
 # ------------------------------------------------------------------------------------ campaigns
 def test_serial_and_local_cluster_give_identical_rows(scenario, tmp_path):
     serial = mc.run_campaign(scenario, 4, tmp_path / "serial", workers=1)
