@@ -249,14 +249,16 @@ def run(
                     break
             k0 = r0 * log_every
             t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
-            env = env_source(t_grid)
-            if env.shape != (ENV_SIZE, t_grid.size) or not np.all(np.isfinite(env)):
+            windows = isinstance(chunk_fn, NativeLoop) and loop.substeps == 1
+            # The native loop with one RK4 step per tick reads the grid in (N, ENV_SIZE) rows in place.
+            env = environment_rows(env_source, t_grid) if windows else env_source(t_grid)
+            if env.shape not in ((ENV_SIZE, t_grid.size), (t_grid.size, ENV_SIZE)) or not np.all(np.isfinite(env)):
                 raise SimulationDiverged(
                     f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape"
                 )
             # Tick-major draws: the stream does not depend on the chunk length.
             noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
-            if isinstance(chunk_fn, NativeLoop) and loop.substeps == 1:
+            if windows:
                 buffer, stride = environment_windows(env)
                 acc_next, rows = chunk_fn(acc, buffer, noise, sim.plant.p0, rows_chunk, log_every, e3s_stride=stride)
                 rows = rows.T  # a fresh (rows, columns) array
@@ -302,6 +304,12 @@ def run(
         stopped=stopped,
         output_time_s=output_time,
     )
+
+
+def environment_rows(source, t_grid: np.ndarray) -> np.ndarray:
+    """The environment of ``source`` (:func:`environment_source`) on ``t_grid`` as ``(N, ENV_SIZE)`` rows."""
+    rows = getattr(source, "rows", None)
+    return rows(t_grid) if rows is not None else np.ascontiguousarray(np.asarray(source(t_grid)).T)
 
 
 def environment_source(sim: Simulation):

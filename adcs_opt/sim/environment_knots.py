@@ -76,8 +76,14 @@ class EnvironmentKnots:
                 del self._segments[old]  # memory stays bounded on long runs
         return self._segments[j]
 
-    def __call__(self, t_grid: np.ndarray) -> np.ndarray:
-        """The environment ``(ENV_SIZE, N)`` at the increasing times ``t_grid`` [s]."""
+    def rows(self, t_grid: np.ndarray) -> np.ndarray:
+        """The environment as ``(N, ENV_SIZE)`` rows (C order), the layout of the compiled loop's
+        environment windows: equal to ``self(t_grid).T``, built in place on the usual aligned grid."""
+        tk, r, v, env_k = self._knots(t_grid)
+        out = self._aligned(t_grid, tk, env_k, r, v, rows=True)
+        return out if out is not None else np.ascontiguousarray(self(t_grid).T)
+
+    def _knots(self, t_grid):
         span = self.knots_per_segment * self.step_s
         j0, j1 = int(np.floor(t_grid[0] / span)), int(np.floor(t_grid[-1] / span))
         if t_grid[-1] >= (j1 + 1) * span - 1e-9 * span:
@@ -88,6 +94,11 @@ class EnvironmentKnots:
         r = np.concatenate([p[1][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
         v = np.concatenate([p[2][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
         env_k = np.concatenate([p[3][:, (1 if i else 0) :] for i, p in enumerate(parts)], axis=1)
+        return tk, r, v, env_k
+
+    def __call__(self, t_grid: np.ndarray) -> np.ndarray:
+        """The environment ``(ENV_SIZE, N)`` at the increasing times ``t_grid`` [s]."""
+        tk, r, v, env_k = self._knots(t_grid)
         fast = self._aligned(t_grid, tk, env_k, r, v)
         if fast is not None:
             return fast
@@ -97,9 +108,10 @@ class EnvironmentKnots:
         env[ENV_SLICES["r_I"]], env[ENV_SLICES["v_I"]] = hermite(t_grid, tk, r, v)
         return env
 
-    def _aligned(self, t_grid, tk, env_k, r, v):
+    def _aligned(self, t_grid, tk, env_k, r, v, *, rows: bool = False):
         """The same interpolation by broadcasting when the grid starts on a knot and a whole number
-        ``p`` of its steps makes one knot interval (the usual case): no gather, ~3x faster."""
+        ``p`` of its steps makes one knot interval (the usual case): no gather, ~3x faster.
+        ``rows``: the ``(N, ENV_SIZE)`` layout, the same values."""
         dt = t_grid[1] - t_grid[0]
         p = int(round(self.step_s / dt))
         k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
@@ -114,12 +126,43 @@ class EnvironmentKnots:
         ):
             return None
         s = np.arange(p) / p  # weights inside one knot interval (the knot itself first)
+        if rows:
+            return self._aligned_rows(s, p, k0, n_int, env_k, r, v)
         a, b = env_k[:, k0 : k0 + n_int], env_k[:, k0 + 1 : k0 + n_int + 1]
         env = np.empty((env_k.shape[0], t_grid.size))
         inner = a[:, :, None] * (1.0 - s) + b[:, :, None] * s
         inner[:, :, 0] = a  # on a knot: the knot's own values
         env[:, :-1] = inner.reshape(env_k.shape[0], -1)
         env[:, -1] = env_k[:, k0 + n_int]
+        pos, vel = self._hermite_aligned(s, k0, n_int, r, v)
+        env[ENV_SLICES["r_I"], :-1] = pos.reshape(3, -1)
+        env[ENV_SLICES["v_I"], :-1] = vel.reshape(3, -1)
+        env[ENV_SLICES["r_I"], -1] = r[:, k0 + n_int]
+        env[ENV_SLICES["v_I"], -1] = v[:, k0 + n_int]
+        return env
+
+    def _aligned_rows(self, s, p, k0, n_int, env_k, r, v):
+        """:meth:`_aligned` in the ``(N, ENV_SIZE)`` layout; the position and velocity channels are
+        only Hermite-interpolated (not first linearly)."""
+        n_env = env_k.shape[0]
+        out = np.empty((n_int * p + 1, n_env))
+        inner = out[:-1].reshape(n_int, p, n_env)
+        rs, vs = ENV_SLICES["r_I"], ENV_SLICES["v_I"]
+        lin = np.ones(n_env, bool)
+        lin[rs], lin[vs] = False, False
+        a, b = env_k[lin, k0 : k0 + n_int].T, env_k[lin, k0 + 1 : k0 + n_int + 1].T
+        vals = a[:, None, :] * (1.0 - s)[None, :, None] + b[:, None, :] * s[None, :, None]
+        vals[:, 0, :] = a  # on a knot: the knot's own values
+        inner[:, :, lin] = vals
+        pos, vel = self._hermite_aligned(s, k0, n_int, r, v)
+        inner[:, :, rs] = pos.transpose(1, 2, 0)
+        inner[:, :, vs] = vel.transpose(1, 2, 0)
+        out[-1] = env_k[:, k0 + n_int]
+        out[-1, rs], out[-1, vs] = r[:, k0 + n_int], v[:, k0 + n_int]
+        return out
+
+    def _hermite_aligned(self, s, k0, n_int, r, v):
+        """Hermite position and velocity ``(3, n_int, p)`` on the aligned grid (knots exact)."""
         h = self.step_s
         s2, s3 = s * s, s * s * s
         basis = np.array([2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h])
@@ -133,8 +176,4 @@ class EnvironmentKnots:
         pos = np.einsum("jp,jcn->cnp", basis, y)
         vel = np.einsum("jp,jcn->cnp", dbasis, dy)
         pos[:, :, 0], vel[:, :, 0] = r[:, k0 : k0 + n_int], v[:, k0 : k0 + n_int]
-        env[ENV_SLICES["r_I"], :-1] = pos.reshape(3, -1)
-        env[ENV_SLICES["v_I"], :-1] = vel.reshape(3, -1)
-        env[ENV_SLICES["r_I"], -1] = r[:, k0 + n_int]
-        env[ENV_SLICES["v_I"], -1] = v[:, k0 + n_int]
-        return env
+        return pos, vel

@@ -118,11 +118,11 @@ def stage_environment(env_grid, steps_per_tick: int, n_ticks: int):
     return np.asfortranarray(stages.transpose(0, 1, 3, 2).reshape(3 * ENV_SIZE * s, m, order="F"))
 
 
-def environment_windows(env_grid):
-    """The half-step grid ``(ENV_SIZE, 2 n + 1)`` as a flat buffer in which tick ``k``'s stage column
-    (one RK4 step per tick: the environment at ``t_k``, ``t_k + h/2``, ``t_k + h``) is the ``3 ENV_SIZE``
-    values from ``2 k ENV_SIZE``: consecutive ticks' windows overlap, so no staging copy is made.
+def environment_windows(env_rows):
+    """The half-step grid as ``(2 n + 1, ENV_SIZE)`` rows, flattened: tick ``k``'s stage column (one RK4
+    step per tick: the environment at ``t_k``, ``t_k + h/2``, ``t_k + h``) is the ``3 ENV_SIZE`` values
+    from ``2 k ENV_SIZE``, so consecutive ticks' windows overlap and no staging copy is made.
     Returns ``(buffer, stride)`` for :class:`~adcs_opt.sim.native_loop.NativeLoop`."""
     import numpy as np
 
-    return np.ascontiguousarray(env_grid.T).ravel(), 2 * ENV_SIZE
+    return np.ascontiguousarray(env_rows).ravel(), 2 * ENV_SIZE
