@@ -21,7 +21,7 @@ from adcs_opt.codegen.csource import MATH_FUNCTIONS, CodegenError
 
 #: Flags of the tests and the SIL build: strict C99, every warning an error.
 STRICT_CFLAGS = "-std=c99 -Wall -Wextra -Werror -O2"
-#: The Cortex-M4F float32 build of the issue (Debian's gcc-arm-none-eabi).
+#: The Cortex-M4F float32 build of the footprint targets (Debian's gcc-arm-none-eabi).
 M4F_CC = "arm-none-eabi-gcc"
 M4F_CFLAGS = "-std=c99 -Wall -Wextra -Werror -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os"
 HEAP_ROUTINES = frozenset({"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign"})

@@ -9,7 +9,7 @@ norm is restored by brute-force normalisation after each update (eq. 45). One :m
      ``1/4 Xi(q) R_B Xi(q)^T + sigma_n^2 q q^T`` (the rotation noise mapped to the quaternion, plus a
      small norm-direction term so that ``S`` is invertible);
    * vector measurements ``y = A(q) r`` with ``H = [dA(q)r/dq, 0]`` (added here so that the filter
-     works with ORCASat's sun sensor and magnetometer, as the issue asks; the seed gives the star
+     works with ORCASat's sun sensor and magnetometer; the seed gives the star
      tracker update only);
    * gyro rates ``y = omega`` with ``H = [0 I3]`` (the AEKF has no bias state, so a gyro bias
      biases it: one reason the MEKF is the modern default);
