@@ -11,7 +11,9 @@ Lovera & Astolfi 2004), the Riccati equation is solved for the orbit average of 
 
 in discrete time at the on-board period ``T`` (zero-order hold: ``A_d = exp(A T)``,
 ``B_d(t) = Gamma B(t)``, ``Gamma = int_0^T exp(A s) ds``; a continuous design would put poles beyond
-what a 10 Hz loop can hold), by python-control's ``dlqr`` on an equivalent constant input matrix
+what a 10 Hz loop can hold), by SciPy's discrete algebraic Riccati solver (``solve_discrete_are``, the
+solver python-control's ``dlqr`` calls without Slycot, without importing python-control and the
+plotting stack it loads: ~1 s of every ORCASat command) on an equivalent constant input matrix
 ``B_eq`` with ``B_eq R^-1 B_eq^T = G``. On board the gain uses the *measured* field (Psiaki's
 asymptotic form): ``u = -(R + B_d^T P B_d)^-1 B_d^T P A_d x`` with ``B_d = Gamma B(B_meas)``.
 
@@ -202,7 +204,7 @@ def averaged_magnetic_lqr(
     ``R = diag(1/m_max^2, 1/tau_max^2)``. Raises :class:`MagneticDesignError` when the plant has no
     magnetorquers or the averaged problem is not stabilisable.
     """
-    import control
+    import scipy.linalg
 
     plant = sim.plant
     slices = _slices(plant, magnetorquers, wheels)
@@ -241,9 +243,11 @@ def averaged_magnetic_lqr(
         ]
     )
     try:
-        _, P, E = control.dlqr(A_d, B_eq, np.diag(Q_diag), np.eye(B_eq.shape[1]))
-    except Exception as exc:  # python-control raises on a non-stabilisable pair
+        P = scipy.linalg.solve_discrete_are(A_d, B_eq, np.diag(Q_diag), np.eye(B_eq.shape[1]))
+    except (np.linalg.LinAlgError, ValueError) as exc:  # no stabilising solution (a non-stabilisable pair)
         raise MagneticDesignError(f"the averaged magnetic LQR has no stabilising solution: {exc}") from None
+    K_eq = np.linalg.solve(B_eq.T @ P @ B_eq + np.eye(B_eq.shape[1]), B_eq.T @ P @ A_d)
+    E = np.linalg.eigvals(A_d - B_eq @ K_eq)
     P = 0.5 * (np.asarray(P) + np.asarray(P).T)
     # The input matrix at a measured body field B_B: the same linearisation with B_I = A_OI^T B_B.
     B_B = ca.SX.sym("B_B", 3)
