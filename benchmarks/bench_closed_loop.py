@@ -61,7 +61,6 @@ def _orbit_period_s(sim) -> float:
 def main(reference_s: float = 600.0, repeats: int = 5) -> None:
     sc = load_scenario("orcasat")
     sim = build_simulation(sc)
-    scenario_s = sc.simulation.duration_s
     orbit_s = _orbit_period_s(sim)
     run(sim, duration_s=1.0)  # compile (or load from the cache) outside the timing
     first = run(sim)  # the environment knots of the run are computed inside this loop
@@ -89,7 +88,10 @@ def main(reference_s: float = 600.0, repeats: int = 5) -> None:
     ]
     for label, r in rows:
         print(f"{label:62s} {r.t_s[-1]:13.0f} {r.wall_time_s:13.3f} {r.t_s[-1] / r.wall_time_s:12.0f}")
-    print(f"compiled (first) / reference: {first.t_s[-1] / first.wall_time_s / rtf_r:.0f}x; build + compile (cached) {first.build_time_s:.2f} s")
+    print(
+        f"compiled (first) / reference: {first.t_s[-1] / first.wall_time_s / rtf_r:.0f}x; "
+        f"build + compile (cached) {first.build_time_s:.2f} s"
+    )
     print(
         f"largest difference of the logged rows over {reference_s:.0f} s (relative to each column's scale): {diff:.1e}"
     )
@@ -97,7 +99,16 @@ def main(reference_s: float = 600.0, repeats: int = 5) -> None:
         w_np, rss1 = _command(["simulate", "orcasat", "--quiet", "--no-plots", "--out", f"{tmp}/a"])
         w_p, _ = _command(["simulate", "orcasat", "--quiet", "--out", f"{tmp}/b"])
         w10, rss10 = _command(
-            ["simulate", "orcasat", "--quiet", "--no-plots", "--duration", str(round(10 * orbit_s)), "--out", f"{tmp}/c"]
+            [
+                "simulate",
+                "orcasat",
+                "--quiet",
+                "--no-plots",
+                "--duration",
+                str(round(10 * orbit_s)),
+                "--out",
+                f"{tmp}/c",
+            ]
         )
     print(
         f"whole command 'adcs-opt simulate orcasat': {w_p:.2f} s with plots, {w_np:.2f} s with --no-plots "

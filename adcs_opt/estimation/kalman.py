@@ -274,8 +274,8 @@ def joseph_update(P, K, H, R):
     rows = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(i, n):
-            rows[i][j] = rows[j][i] = X[i, j] - sum(XHt[i, k] * K[j, k] for k in range(m)) + sum(
-                KR[i, k] * K[j, k] for k in range(m)
+            rows[i][j] = rows[j][i] = (
+                X[i, j] - sum(XHt[i, k] * K[j, k] for k in range(m)) + sum(KR[i, k] * K[j, k] for k in range(m))
             )
     return bk.mat(rows)
 

@@ -226,7 +226,6 @@ class MEKF(Estimator):
         return _propagate(x_post, omega_hat, dt=float(dt), Q=_hashable(self.process_noise(dt)))
 
 
-
 # The update and propagation are shared functions (:func:`adcs_opt.backend.shared_function`): in
 # generated code each has one body, called once per sensor and from both the full and quiet tick.
 

@@ -144,8 +144,10 @@ class MagneticLQR(FswBlock):
 
         def h(i, j):  # one entry of the symmetric H (the upper triangle is evaluated, mirrored)
             i, j = min(i, j), max(i, j)
-            return H0[i, j] + sum(b[k] * H1[k][i, j] for k in range(3)) + sum(
-                b[k] * b[l] * H2[(k, l)][i, j] for (k, l) in H2
+            return (
+                H0[i, j]
+                + sum(b[k] * H1[k][i, j] for k in range(3))
+                + sum(b[k] * b[l] * H2[(k, l)][i, j] for (k, l) in H2)
             )
 
         upper = {(i, j): h(i, j) for i in range(n) for j in range(i, n)}
@@ -203,9 +205,7 @@ class MagneticLQR(FswBlock):
         pub = {"ctrl.m_B.lqr": bk.matmul(self.coil_axes_B, m_cmd)}
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
-        return BlockStep(
-            x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error}
-        )
+        return BlockStep(x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error})
 
 
 @bk.shared_function("magnetic_lqr_feedback")

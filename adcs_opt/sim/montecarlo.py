@@ -119,7 +119,13 @@ def simulation_for(scenario: Scenario, *, nominal: Scenario | None = None):
     design = scenario if nominal is None else dataclasses.replace(scenario, spacecraft=nominal.spacecraft)
     # A dispersed gyro turn-on bias is an initial condition: the nominal's structure, the run's states.
     if nominal is not None and "sensors" in nominal.sections and "sensors" in design.sections:
-        design = dataclasses.replace(design, sections={**design.sections, "sensors": _with_turn_on_bias_of(design.sections["sensors"], nominal.sections["sensors"])})
+        design = dataclasses.replace(
+            design,
+            sections={
+                **design.sections,
+                "sensors": _with_turn_on_bias_of(design.sections["sensors"], nominal.sections["sensors"]),
+            },
+        )
     key = _structure_key(design)
     base = _BUILT.get(key)
     if base is None:

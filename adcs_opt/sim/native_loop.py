@@ -22,8 +22,8 @@ _DRIVER = r"""
    Tick k reads its environment at e3s + k * e3s_stride: the stage columns one after the other
    (stride n_e3s), or overlapping windows of the half-step grid (one RK4 step per tick). */
 CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, const casadi_real* noise,
-    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_int e3s_stride, casadi_real* acc_out, casadi_real* rows,
-    casadi_int* iw, casadi_real* w) {{
+    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_int e3s_stride,
+    casadi_real* acc_out, casadi_real* rows, casadi_int* iw, casadi_real* w) {{
   const casadi_real* arg[{sz_arg}];
   casadi_real* res[{sz_res}];
   casadi_real a0[{n_acc}], a1[{n_acc}];

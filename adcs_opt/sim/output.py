@@ -169,7 +169,7 @@ def write_csv_from_parquet(parquet: str | Path, csv: str | Path) -> int:
     order = ([TIME_INDEX] if TIME_INDEX in names else []) + [n for n in names if n != TIME_INDEX]
     schema = pa.schema([pa.field(n, pa.string()) for n in order])
     # Numbers need no quotes; a header with a comma or a quote would (Signal names have neither).
-    plain = not any("," in c or "\"" in c for c in order)
+    plain = not any("," in c or '"' in c for c in order)
     options = pa_csv.WriteOptions(quoting_style="none" if plain else "needed")
     n = 0
     with pa_csv.CSVWriter(str(csv), schema, write_options=options) as writer:

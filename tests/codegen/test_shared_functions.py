@@ -28,7 +28,9 @@ def test_shared_function_equals_the_inlined_expression_and_has_one_body():
     y1, s1 = _kernel(x, 2.0 * x, k=3.0)
     y2, _ = _kernel(2.0 * x, x, k=3.0)
     called = ca.Function("called", [x], [y1 + y2, s1])
-    inlined = ca.Function("inlined", [x], [_kernel.__wrapped__(x, 2 * x, k=3.0)[0] + _kernel.__wrapped__(2 * x, x, k=3.0)[0]])
+    inlined = ca.Function(
+        "inlined", [x], [_kernel.__wrapped__(x, 2 * x, k=3.0)[0] + _kernel.__wrapped__(2 * x, x, k=3.0)[0]]
+    )
     np.testing.assert_array_equal(np.asarray(called(a)[0]).ravel(), np.asarray(inlined(a)).ravel())
     np.testing.assert_allclose(_kernel(a, b, k=3.0)[0], np.sin(a) * 3.0 + np.cross(a, b), rtol=0, atol=0)
     # Derivatives flow through the call.
@@ -49,12 +51,18 @@ def test_onboard_igrf_loop_equals_the_unrolled_synthesis(degree):
     points = [np.array([0.0, 0.0, 6.9e6]), np.array([0.0, 0.0, -7.2e6])]  # the poles
     points += [rng.standard_normal(3) * 7.0e6 for _ in range(20)]
     for p in points:
-        np.testing.assert_allclose(np.asarray(f(p)).ravel(), igrf_ecef(p, 2026.2, degree=degree), rtol=4e-15, atol=1e-22)
+        np.testing.assert_allclose(
+            np.asarray(f(p)).ravel(), igrf_ecef(p, 2026.2, degree=degree), rtol=4e-15, atol=1e-22
+        )
     # Its derivative (the on-board model differentiated through the loop) against central differences.
     J = np.asarray(ca.Function("J", [r], [ca.jacobian(igrf_ecef(r, 2026.2, degree=degree), r)])(points[3]))
     h = 1.0
     fd = np.stack(
-        [(igrf_ecef(points[3] + h * e, 2026.2, degree=degree) - igrf_ecef(points[3] - h * e, 2026.2, degree=degree)) / (2 * h) for e in np.eye(3)],
+        [
+            (igrf_ecef(points[3] + h * e, 2026.2, degree=degree) - igrf_ecef(points[3] - h * e, 2026.2, degree=degree))
+            / (2 * h)
+            for e in np.eye(3)
+        ],
         axis=1,
     )
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-18)

@@ -167,7 +167,9 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
     N = coeffs.degree
     g, h = coeffs.g, coeffs.h
     if bk.is_symbolic(r_m, cos_theta, sin_theta, cos_phi, sin_phi) and isinstance(g, np.ndarray):
-        B_r, B_t, B_p = _synthesis_loop(N, g.shape, g.tobytes(), h.tobytes())(r_m, cos_theta, sin_theta, cos_phi, sin_phi)
+        B_r, B_t, B_p = _synthesis_loop(N, g.shape, g.tobytes(), h.tobytes())(
+            r_m, cos_theta, sin_theta, cos_phi, sin_phi
+        )
         return SphericalField(B_r=B_r, B_theta=B_t, B_phi=B_p)
     ct, st = cos_theta, sin_theta
     # cos(m phi), sin(m phi) by the angle-addition recursion.
@@ -273,7 +275,22 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
         if k >= 1:
             s_p = s_p + mm[k] * (gn[k] * sm[k] - hn[k] * cm[k]) * R[k]
     x_next = ca.vertcat(
-        P, dP, R, P1, dP1, R1, B_r + n1 * ar_pow * s_r, B_t - ar_pow * s_t, B_p + ar_pow * s_p, ar_pow, ct, st, ar, n_deg, cm, sm
+        P,
+        dP,
+        R,
+        P1,
+        dP1,
+        R1,
+        B_r + n1 * ar_pow * s_r,
+        B_t - ar_pow * s_t,
+        B_p + ar_pow * s_p,
+        ar_pow,
+        ct,
+        st,
+        ar,
+        n_deg,
+        cm,
+        sm,
     )
     degree_step = ca.Function(f"igrf_degree_step_{N}", [x, row], [x_next])
 
