@@ -249,26 +249,33 @@ def run(
                     break
             k0 = r0 * log_every
             t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
-            windows = isinstance(chunk_fn, NativeLoop) and loop.substeps == 1
-            # The native loop with one RK4 step per tick reads the grid in (N, ENV_SIZE) rows in place.
-            env = environment_rows(env_source, t_grid) if windows else env_source(t_grid)
-            if env.shape not in ((ENV_SIZE, t_grid.size), (t_grid.size, ENV_SIZE)) or not np.all(np.isfinite(env)):
-                raise SimulationDiverged(
-                    f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape"
-                )
             # Tick-major draws: the stream does not depend on the chunk length.
             noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
-            if windows:
+            one_step = isinstance(chunk_fn, NativeLoop) and loop.substeps == 1
+            knots = env_source.knot_rows(t_grid) if one_step and hasattr(env_source, "knot_rows") else None
+            if knots is not None:
+                # The native loop interpolates the knots itself (the same doubles as the numpy grid).
+                _check_environment(knots[0], t_grid)
+                acc_next, rows = chunk_fn.from_knots(
+                    acc, *knots, env_source.step_s, noise, sim.plant.p0, rows_chunk, log_every
+                )
+                rows = rows.T  # a fresh (rows, columns) array
+            elif one_step:
+                # The grid in (N, ENV_SIZE) rows, read in place as overlapping windows.
+                env = environment_rows(env_source, t_grid)
+                _check_environment(env, t_grid)
                 buffer, stride = environment_windows(env)
                 acc_next, rows = chunk_fn(acc, buffer, noise, sim.plant.p0, rows_chunk, log_every, e3s_stride=stride)
-                rows = rows.T  # a fresh (rows, columns) array
-            elif stepper is None:
-                e3s = stage_environment(env, loop.substeps, ticks_chunk)
-                acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
-                rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
+                rows = rows.T
             else:
+                env = env_source(t_grid)
+                _check_environment(env, t_grid)
                 e3s = stage_environment(env, loop.substeps, ticks_chunk)
-                acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
+                if stepper is None:
+                    acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
+                    rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
+                else:
+                    acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
             n_new = min(rows_chunk, n_rows_total - r0)
             x_rows = rows[:n_new, : loop.nx]
             bad = ~np.all(np.isfinite(x_rows), axis=1)
@@ -304,6 +311,11 @@ def run(
         stopped=stopped,
         output_time_s=output_time,
     )
+
+
+def _check_environment(env: np.ndarray, t_grid: np.ndarray) -> None:
+    if ENV_SIZE not in env.shape or not np.all(np.isfinite(env)):
+        raise SimulationDiverged(f"environment grid at t = {t_grid[0]:.1f} s is not finite or has the wrong shape")
 
 
 def environment_rows(source, t_grid: np.ndarray) -> np.ndarray:

@@ -83,6 +83,27 @@ class EnvironmentKnots:
         out = self._aligned(t_grid, tk, env_k, r, v, rows=True)
         return out if out is not None else np.ascontiguousarray(self(t_grid).T)
 
+    def knot_rows(self, t_grid: np.ndarray):
+        """The knots that cover the half-step grid ``t_grid`` as ``(K, ENV_SIZE)`` rows, for the native
+        loop to interpolate itself: ``(knots, g0, P)`` with ``t_grid[i]`` at half step ``g0 + i`` of knot
+        ``(g0 + i) // P`` (``P`` grid steps per knot interval), position and velocity from the orbit. None
+        when the grid is not aligned with the knots (then :meth:`rows`)."""
+        tk, r, v, env_k = self._knots(t_grid)
+        dt = t_grid[1] - t_grid[0]
+        P = int(round(self.step_s / dt))
+        k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
+        if (
+            P < 1
+            or abs(P * dt - self.step_s) > 1e-9 * self.step_s
+            or abs(tk[k0] - t_grid[0]) > 1e-9 * max(1.0, self.step_s)
+            or np.max(np.abs(t_grid - (t_grid[0] + dt * np.arange(t_grid.size)))) > 1e-6 * dt
+            or k0 + (t_grid.size - 1 + P - 1) // P >= tk.size
+        ):
+            return None
+        knots = np.array(env_k[:, k0:].T, order="C")
+        knots[:, ENV_SLICES["r_I"]], knots[:, ENV_SLICES["v_I"]] = r[:, k0:].T, v[:, k0:].T
+        return knots, 0, P
+
     def _knots(self, t_grid):
         span = self.knots_per_segment * self.step_s
         j0, j1 = int(np.floor(t_grid[0] / span)), int(np.floor(t_grid[-1] / span))

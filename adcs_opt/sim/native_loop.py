@@ -14,7 +14,12 @@ import ctypes
 import casadi as ca
 import numpy as np
 
+from adcs_opt.models.context import ENV_SIZE, ENV_SLICES
 from adcs_opt.sim.compile import CompilationError, _shared_library
+
+# The knot interpolation in the driver takes position and velocity as the first six fields.
+if (ENV_SLICES["r_I"], ENV_SLICES["v_I"]) != (slice(0, 3), slice(3, 6)):
+    raise ImportError("the native loop's knot interpolation expects r_I, v_I as the first environment fields")
 
 _DRIVER = r"""
 
@@ -48,6 +53,70 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
   for (i = 0; i < {n_acc}; ++i) acc_out[i] = a0[i];
   return 0;
 }}
+
+/* The environment at half-step g of a chunk from the knot rows (K x {n_env}, one knot every P half
+   steps of the grid, h_knot seconds apart): the knot itself where g falls on one, else linear in the
+   fields and cubic Hermite in position (r) and velocity (v), the operations of
+   adcs_opt.sim.environment_knots in their order (the same doubles). */
+static void {name}_env_at(const casadi_real* knots, casadi_int g, casadi_int P, casadi_real h_knot,
+    casadi_real* e) {{
+  casadi_int j = g / P, m = g % P, c;
+  const casadi_real* a = knots + j * {n_env};
+  const casadi_real* b = a + {n_env};
+  casadi_real s, s2, s3, b0, b1, b2, b3, d0, d1, d2, d3;
+  if (m == 0) {{
+    for (c = 0; c < {n_env}; ++c) e[c] = a[c];
+    return;
+  }}
+  s = (casadi_real)m / (casadi_real)P;
+  for (c = 6; c < {n_env}; ++c) e[c] = a[c] * (1.0 - s) + b[c] * s;
+  s2 = s * s;
+  s3 = s * s * s;
+  b0 = 2 * s3 - 3 * s2 + 1;
+  b1 = (s3 - 2 * s2 + s) * h_knot;
+  b2 = -2 * s3 + 3 * s2;
+  b3 = (s3 - s2) * h_knot;
+  d0 = (6 * s2 - 6 * s) / h_knot;
+  d1 = 3 * s2 - 4 * s + 1;
+  d2 = (-6 * s2 + 6 * s) / h_knot;
+  d3 = 3 * s2 - 2 * s;
+  for (c = 0; c < 3; ++c) {{
+    e[c] = b0 * a[c] + b1 * a[3 + c] + b2 * b[c] + b3 * b[3 + c];
+    e[3 + c] = d0 * a[c] + d1 * a[3 + c] + d2 * b[c] + d3 * b[3 + c];
+  }}
+}}
+
+/* As {name}, one RK4 step per tick, the environment interpolated here from the knot rows: tick k's
+   stages are the half steps g0 + 2 k, + 1, + 2. */
+CASADI_SYMBOL_EXPORT int {name}_knots(const casadi_real* acc0, const casadi_real* knots, casadi_int g0,
+    casadi_int P, casadi_real h_knot, const casadi_real* noise, const casadi_real* p, casadi_int n_rows,
+    casadi_int log_every, casadi_real* acc_out, casadi_real* rows, casadi_int* iw, casadi_real* w) {{
+  casadi_real env3[3 * {n_env}];
+  const casadi_real* arg[{sz_arg}];
+  casadi_real* res[{sz_res}];
+  casadi_real a0[{n_acc}], a1[{n_acc}];
+  casadi_int r, j, i, st, k = 0;
+  for (i = 0; i < {n_acc}; ++i) a0[i] = acc0[i];
+  for (r = 0; r < n_rows; ++r) {{
+    for (j = 0; j < log_every; ++j, ++k) {{
+      for (st = 0; st < 3; ++st) {name}_env_at(knots, g0 + 2 * k + st, P, h_knot, env3 + st * {n_env});
+      arg[0] = a0;
+      arg[1] = env3;
+      arg[2] = noise + k * {n_noise};
+      arg[3] = p;
+      res[0] = a1;
+      if (j == 0) {{
+        res[1] = rows + r * {n_row};
+        if ({logged}(arg, res, iw, w, 0)) return 1;
+      }} else {{
+        if ({plain}(arg, res, iw, w, 0)) return 1;
+      }}
+      for (i = 0; i < {n_acc}; ++i) a0[i] = a1[i];
+    }}
+  }}
+  for (i = 0; i < {n_acc}; ++i) acc_out[i] = a0[i];
+  return 0;
+}}
 """
 
 
@@ -63,6 +132,7 @@ def driver_source(plain: ca.Function, logged: ca.Function, *, name: str = "loop_
         n_e3s=logged.size1_in(1),
         n_noise=logged.size1_in(2),
         n_row=logged.size1_out(1),
+        n_env=ENV_SIZE,
     )
 
 
@@ -81,6 +151,8 @@ class NativeLoop:
                 incref()
         self._entry = self._lib.loop_chunk
         self._entry.restype = ctypes.c_int
+        self._knots_entry = self._lib.loop_chunk_knots
+        self._knots_entry.restype = ctypes.c_int
         self._iw = np.zeros(max(plain.sz_iw(), logged.sz_iw(), 1), dtype=np.int64)
         self._w = np.zeros(max(plain.sz_w(), logged.sz_w(), 1), dtype=np.float64)
 
@@ -118,6 +190,44 @@ class NativeLoop:
             ctypes.c_longlong(rows),
             ctypes.c_longlong(log_every),
             ctypes.c_longlong(e3s_stride),
+            ptr(acc_out.ctypes.data),
+            ptr(out.ctypes.data),
+            ptr(self._iw.ctypes.data),
+            ptr(self._w.ctypes.data),
+        )
+        if status != 0:
+            raise CompilationError(f"the compiled loop returned status {status}")
+        return acc_out, out
+
+    def from_knots(self, acc0, knots, g0: int, half_steps_per_knot: int, knot_step_s: float, noise, p, rows, log_every):
+        """As a call, one RK4 step per tick, the environment interpolated in the native loop from
+        ``knots`` (``(K, ENV_SIZE)`` rows, position and velocity in their own fields; tick ``k``'s stages at
+        half steps ``g0 + 2 k .. + 2``, a knot every ``half_steps_per_knot`` half steps)."""
+        ticks = rows * log_every
+        if self.n_e3s != 3 * ENV_SIZE:
+            raise ValueError("NativeLoop.from_knots: the loop takes more than one RK4 step per tick")
+        acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
+        knots = np.ascontiguousarray(knots, dtype=np.float64)
+        noise = np.asfortranarray(noise, dtype=np.float64)
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        last = (g0 + 2 * ticks) // half_steps_per_knot + (1 if (g0 + 2 * ticks) % half_steps_per_knot else 0)
+        if knots.ndim != 2 or knots.shape[1] != ENV_SIZE or knots.shape[0] <= last:
+            raise ValueError(f"NativeLoop.from_knots: knots of shape {knots.shape}, needs ({last + 1}+, {ENV_SIZE})")
+        if acc0.size != self.n_acc or noise.size != self.n_noise * ticks or p.size != self.n_p:
+            raise ValueError("NativeLoop.from_knots: acc0, noise or p has the wrong size")
+        acc_out = np.empty(self.n_acc)
+        out = np.empty((self.n_row, rows), order="F")
+        ptr = ctypes.c_void_p
+        status = self._knots_entry(
+            ptr(acc0.ctypes.data),
+            ptr(knots.ctypes.data),
+            ctypes.c_longlong(g0),
+            ctypes.c_longlong(half_steps_per_knot),
+            ctypes.c_double(knot_step_s),
+            ptr(noise.ctypes.data),
+            ptr(p.ctypes.data),
+            ctypes.c_longlong(rows),
+            ctypes.c_longlong(log_every),
             ptr(acc_out.ctypes.data),
             ptr(out.ctypes.data),
             ptr(self._iw.ctypes.data),

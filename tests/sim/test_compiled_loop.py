@@ -198,3 +198,25 @@ def test_a_reused_simulation_with_new_initial_conditions_equals_a_fresh_build():
     fresh = run(build_simulation(changed), duration_s=60.0)
     assert reused.build_time_s < fresh.build_time_s
     np.testing.assert_array_equal(reused.rows, fresh.rows)
+
+
+def test_knots_interpolated_in_the_native_loop_equal_the_numpy_grid(monkeypatch):
+    """One RK4 step per tick: the native loop interpolates the environment knots itself; the rows are
+    those of the loop that reads the numpy-interpolated grid (the same operations, the same doubles)."""
+    from adcs_opt.sim.environment_knots import EnvironmentKnots
+
+    sim = build_simulation(load_scenario("orcasat"))
+    calls = []
+    original = EnvironmentKnots.knot_rows
+
+    def spy(self, t_grid):
+        out = original(self, t_grid)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(EnvironmentKnots, "knot_rows", spy)
+    native = run(sim, duration_s=600.0)
+    assert calls and all(calls)  # every chunk took the knot path
+    monkeypatch.setattr(EnvironmentKnots, "knot_rows", lambda self, t_grid: None)
+    grid = run(sim, duration_s=600.0)
+    np.testing.assert_array_equal(native.rows, grid.rows)
