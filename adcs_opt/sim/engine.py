@@ -204,7 +204,6 @@ def run(
     n_rows_total = n_ticks // log_every + 1
     chunk_ticks_max = max(1, min(int(round(sim.chunk_s / T)), MAX_CHUNK_STEPS // loop.substeps))
     rows_chunk = _chunk_rows(n_rows_total, max(1, chunk_ticks_max // log_every))
-    ticks_chunk = rows_chunk * log_every
 
     rng = np.random.default_rng(sim.seed)
     acc = _initial_accumulator(sim, loop, rng)
@@ -248,16 +247,20 @@ def run(
                     stopped = reason if isinstance(reason, str) else "stop requested"
                     break
             k0 = r0 * log_every
-            t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_chunk + 1)
+            # The native loop takes its row count at run time: the last chunk runs only the rows left
+            # (the VM's and the reference path's chunk Functions keep one length).
+            rows_now = min(rows_chunk, n_rows_total - r0) if isinstance(chunk_fn, NativeLoop) else rows_chunk
+            ticks_now = rows_now * log_every
+            t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_now + 1)
             # Tick-major draws: the stream does not depend on the chunk length.
-            noise = np.asfortranarray(rng.standard_normal((ticks_chunk, loop.noise_size)).T)
+            noise = np.asfortranarray(rng.standard_normal((ticks_now, loop.noise_size)).T)
             one_step = isinstance(chunk_fn, NativeLoop) and loop.substeps == 1
             knots = env_source.knot_rows(t_grid) if one_step and hasattr(env_source, "knot_rows") else None
             if knots is not None:
                 # The native loop interpolates the knots itself (the same doubles as the numpy grid).
                 _check_environment(knots[0], t_grid)
                 acc_next, rows = chunk_fn.from_knots(
-                    acc, *knots, env_source.step_s, noise, sim.plant.p0, rows_chunk, log_every
+                    acc, *knots, env_source.step_s, noise, sim.plant.p0, rows_now, log_every
                 )
                 rows = rows.T  # a fresh (rows, columns) array
             elif one_step:
@@ -265,18 +268,18 @@ def run(
                 env = environment_rows(env_source, t_grid)
                 _check_environment(env, t_grid)
                 buffer, stride = environment_windows(env)
-                acc_next, rows = chunk_fn(acc, buffer, noise, sim.plant.p0, rows_chunk, log_every, e3s_stride=stride)
+                acc_next, rows = chunk_fn(acc, buffer, noise, sim.plant.p0, rows_now, log_every, e3s_stride=stride)
                 rows = rows.T
             else:
                 env = env_source(t_grid)
                 _check_environment(env, t_grid)
-                e3s = stage_environment(env, loop.substeps, ticks_chunk)
+                e3s = stage_environment(env, loop.substeps, ticks_now)
                 if stepper is None:
-                    acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
-                    rows = np.asarray(rows).reshape(loop.row_size, rows_chunk, order="F").T
+                    acc_next, rows = chunk_fn(acc, e3s, noise, sim.plant.p0, rows_now, log_every)
+                    rows = np.asarray(rows).reshape(loop.row_size, rows_now, order="F").T
                 else:
-                    acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_chunk, log_every)
-            n_new = min(rows_chunk, n_rows_total - r0)
+                    acc_next, rows = stepper.chunk(acc, e3s, noise, sim.plant.p0, rows_now, log_every)
+            n_new = min(rows_now, n_rows_total - r0)
             x_rows = rows[:n_new, : loop.nx]
             bad = ~np.all(np.isfinite(x_rows), axis=1)
             if bad.any():
