@@ -249,31 +249,36 @@ class StudyResult:
         return self.simulated_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
 
 
-def _std(v: np.ndarray) -> float:
-    return float(np.std(v, ddof=1)) if v.size > 1 else 0.0
-
-
-def aggregate(arch: Architecture, frame, requirements: RequirementsConfig) -> dict[str, Any]:
-    """The table row of one architecture from its campaign's rows (completed runs only)."""
+def campaign_metrics(frame, metrics: dict[str, str], requirements, *, empty_std: float = float("nan")):
+    """``(completed rows, row)`` of a campaign: per table column of ``metrics`` (column -> summary key)
+    the mean and the sample standard deviation (0 for one run, ``empty_std`` for none) over the
+    completed runs' finite values, ``runs``, ``runs_meeting_requirements`` and ``meets_requirements``
+    (the means against ``requirements``; the power column is the summary's mean_consumed_power_W)."""
     ok = frame[frame["completed"].astype(bool)] if len(frame) else frame
-    row: dict[str, Any] = {"architecture": arch.name, "mass_delta_g": mass_delta_g(arch)}
+    row: dict[str, Any] = {}
     means = {}
-    for col, key in METRICS.items():
+    for col, key in metrics.items():
         v = ok[key].to_numpy(dtype=float) if key in ok else np.array([])
         v = v[np.isfinite(v)]
         means[col] = float(np.mean(v)) if v.size else float("nan")
         row[col] = means[col]
-        row[f"{col}_std"] = _std(v) if v.size else float("nan")
+        row[f"{col}_std"] = (float(np.std(v, ddof=1)) if v.size > 1 else 0.0) if v.size else empty_std
     row["runs"] = int(len(ok))
-    # A run that never settles in nominal mode has no nominal-mode figures: excluded from those means.
-    pe = ok["mean_pointing_error_deg"].to_numpy(dtype=float) if "mean_pointing_error_deg" in ok else np.array([])
-    row["runs_with_nominal_metrics"] = int(np.isfinite(pe).sum())
     row["runs_meeting_requirements"] = int(sum(requirements.met(r) for r in ok.to_dict("records")))
-    # The table's power column is the summary's mean_consumed_power_W (the name a power budget limits).
     row["meets_requirements"] = bool(len(ok)) and requirements.met(
         {**means, "mean_consumed_power_W": means["mean_power_W"]}
     )
-    return row
+    return ok, row
+
+
+def aggregate(arch: Architecture, frame, requirements: RequirementsConfig) -> dict[str, Any]:
+    """The table row of one architecture from its campaign's rows (completed runs only)."""
+    ok, metrics = campaign_metrics(frame, METRICS, requirements)
+    # A run that never settles in nominal mode has no nominal-mode figures: excluded from those means.
+    pe = ok["mean_pointing_error_deg"].to_numpy(dtype=float) if "mean_pointing_error_deg" in ok else np.array([])
+    row = {"architecture": arch.name, "mass_delta_g": mass_delta_g(arch), **metrics}
+    row["runs_with_nominal_metrics"] = int(np.isfinite(pe).sum())
+    return {c: row[c] for c in COLUMNS}
 
 
 def representative_index(frame) -> int | None:

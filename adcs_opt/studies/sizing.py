@@ -156,21 +156,10 @@ def candidate_row(
 ) -> dict[str, Any]:
     """One evaluated design: its parts, mass, campaign means and standard deviations, prediction."""
     from adcs_opt.sizing.design_space import design_mass_kg
+    from adcs_opt.studies.orcasat import campaign_metrics
 
-    ok = frame[frame["completed"].astype(bool)] if len(frame) else frame
-    row: dict[str, Any] = {"candidate": name, **design, "mass_g": 1000.0 * design_mass_kg(design)}
-    means = {}
-    for col, key in METRICS.items():
-        v = ok[key].to_numpy(dtype=float) if key in ok else np.array([])
-        v = v[np.isfinite(v)]
-        means[col] = float(np.mean(v)) if v.size else float("nan")
-        row[col] = means[col]
-        row[f"{col}_std"] = float(np.std(v, ddof=1)) if v.size > 1 else 0.0
-    row["runs"] = int(len(ok))
-    row["runs_meeting_requirements"] = int(sum(requirements.met(r) for r in ok.to_dict("records")))
-    row["meets_requirements"] = bool(len(ok)) and requirements.met(
-        {**means, "mean_consumed_power_W": means["mean_power_W"]}
-    )
+    ok, metrics = campaign_metrics(frame, METRICS, requirements, empty_std=0.0)
+    row: dict[str, Any] = {"candidate": name, **design, "mass_g": 1000.0 * design_mass_kg(design), **metrics}
     errors = [str(e) for e in frame.get("error", []) if isinstance(e, str) and e]
     row["error"] = errors[0] if errors and not len(ok) else None
     for k, v in predicted.items():
