@@ -23,37 +23,6 @@ if (ENV_SLICES["r_I"], ENV_SLICES["v_I"]) != (slice(0, 3), slice(3, 6)):
 
 _DRIVER = r"""
 
-/* Closed-loop chunk driver: row r is the logged tick r * log_every; acc is copied between ticks.
-   Tick k reads its environment at e3s + k * e3s_stride: the stage columns one after the other
-   (stride n_e3s), or overlapping windows of the half-step grid (one RK4 step per tick). */
-CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, const casadi_real* noise,
-    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_int e3s_stride,
-    casadi_real* acc_out, casadi_real* rows, casadi_int* iw, casadi_real* w) {{
-  const casadi_real* arg[{sz_arg}];
-  casadi_real* res[{sz_res}];
-  casadi_real a0[{n_acc}], a1[{n_acc}];
-  casadi_int r, j, i, k = 0;
-  for (i = 0; i < {n_acc}; ++i) a0[i] = acc0[i];
-  for (r = 0; r < n_rows; ++r) {{
-    for (j = 0; j < log_every; ++j, ++k) {{
-      arg[0] = a0;
-      arg[1] = e3s + k * e3s_stride;
-      arg[2] = noise + k * {n_noise};
-      arg[3] = p;
-      res[0] = a1;
-      if (j == 0) {{
-        res[1] = rows + r * {n_row};
-        if ({logged}(arg, res, iw, w, 0)) return 1;
-      }} else {{
-        if ({plain}(arg, res, iw, w, 0)) return 1;
-      }}
-      for (i = 0; i < {n_acc}; ++i) a0[i] = a1[i];
-    }}
-  }}
-  for (i = 0; i < {n_acc}; ++i) acc_out[i] = a0[i];
-  return 0;
-}}
-
 /* The environment at half-step g of a chunk from the knot rows (K x {n_env}, one knot every P half
    steps of the grid, h_knot seconds apart): the knot itself where g falls on one, else linear in the
    fields and cubic Hermite in position (r) and velocity (v), the operations of
@@ -86,11 +55,14 @@ static void {name}_env_at(const casadi_real* knots, casadi_int g, casadi_int P, 
   }}
 }}
 
-/* As {name}, one RK4 step per tick, the environment interpolated here from the knot rows: tick k's
-   stages are the half steps g0 + 2 k, + 1, + 2. */
-CASADI_SYMBOL_EXPORT int {name}_knots(const casadi_real* acc0, const casadi_real* knots, casadi_int g0,
-    casadi_int P, casadi_real h_knot, const casadi_real* noise, const casadi_real* p, casadi_int n_rows,
-    casadi_int log_every, casadi_real* acc_out, casadi_real* rows, casadi_int* iw, casadi_real* w) {{
+/* Closed-loop chunk: row r is the logged tick r * log_every; acc is copied between ticks. Tick k's
+   environment: with knots, interpolated here (one RK4 step per tick: half steps g0 + 2 k, + 1, + 2);
+   else read at e3s + k * e3s_stride (the stage columns one after the other, stride n_e3s, or
+   overlapping windows of the half-step grid). */
+CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, casadi_int e3s_stride,
+    const casadi_real* knots, casadi_int g0, casadi_int P, casadi_real h_knot, const casadi_real* noise,
+    const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_real* acc_out, casadi_real* rows,
+    casadi_int* iw, casadi_real* w) {{
   casadi_real env3[3 * {n_env}];
   const casadi_real* arg[{sz_arg}];
   casadi_real* res[{sz_res}];
@@ -99,9 +71,13 @@ CASADI_SYMBOL_EXPORT int {name}_knots(const casadi_real* acc0, const casadi_real
   for (i = 0; i < {n_acc}; ++i) a0[i] = acc0[i];
   for (r = 0; r < n_rows; ++r) {{
     for (j = 0; j < log_every; ++j, ++k) {{
-      for (st = 0; st < 3; ++st) {name}_env_at(knots, g0 + 2 * k + st, P, h_knot, env3 + st * {n_env});
+      if (knots) {{
+        for (st = 0; st < 3; ++st) {name}_env_at(knots, g0 + 2 * k + st, P, h_knot, env3 + st * {n_env});
+        arg[1] = env3;
+      }} else {{
+        arg[1] = e3s + k * e3s_stride;
+      }}
       arg[0] = a0;
-      arg[1] = env3;
       arg[2] = noise + k * {n_noise};
       arg[3] = p;
       res[0] = a1;
@@ -117,6 +93,7 @@ CASADI_SYMBOL_EXPORT int {name}_knots(const casadi_real* acc0, const casadi_real
   for (i = 0; i < {n_acc}; ++i) acc_out[i] = a0[i];
   return 0;
 }}
+
 """
 
 
@@ -151,8 +128,6 @@ class NativeLoop:
                 incref()
         self._entry = self._lib.loop_chunk
         self._entry.restype = ctypes.c_int
-        self._knots_entry = self._lib.loop_chunk_knots
-        self._knots_entry.restype = ctypes.c_int
         self._iw = np.zeros(max(plain.sz_iw(), logged.sz_iw(), 1), dtype=np.int64)
         self._w = np.zeros(max(plain.sz_w(), logged.sz_w(), 1), dtype=np.float64)
 
@@ -160,78 +135,66 @@ class NativeLoop:
         """``e3s``: the ``(n_e3s, ticks)`` stage columns, or with ``e3s_stride`` a flat buffer whose
         tick ``k`` starts at ``k * e3s_stride`` (:func:`adcs_opt.sim.integrators.environment_windows`)."""
         ticks = rows * log_every
-        acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
-        noise = np.asfortranarray(noise, dtype=np.float64)
-        p = np.ascontiguousarray(p, dtype=np.float64)
         if e3s_stride is None:
             e3s = np.asfortranarray(e3s, dtype=np.float64)
             e3s_stride, e3s_need = self.n_e3s, self.n_e3s * ticks
         else:
             e3s = np.ascontiguousarray(e3s, dtype=np.float64).ravel()
             e3s_need = (ticks - 1) * int(e3s_stride) + self.n_e3s
-        shapes = (
-            (acc0.size, self.n_acc, "acc0"),
-            (noise.size, self.n_noise * ticks, "noise"),
-            (p.size, self.n_p, "p"),
-        )
-        for got, want, what in shapes:
-            if got != want:
-                raise ValueError(f"NativeLoop: {what} has {got} values, needs {want}")
         if e3s.size < e3s_need:
             raise ValueError(f"NativeLoop: e3s has {e3s.size} values, needs {e3s_need}")
-        acc_out = np.empty(self.n_acc)
-        out = np.empty((self.n_row, rows), order="F")
-        ptr = ctypes.c_void_p
-        status = self._entry(
-            ptr(acc0.ctypes.data),
-            ptr(e3s.ctypes.data),
-            ptr(noise.ctypes.data),
-            ptr(p.ctypes.data),
-            ctypes.c_longlong(rows),
-            ctypes.c_longlong(log_every),
-            ctypes.c_longlong(e3s_stride),
-            ptr(acc_out.ctypes.data),
-            ptr(out.ctypes.data),
-            ptr(self._iw.ctypes.data),
-            ptr(self._w.ctypes.data),
-        )
-        if status != 0:
-            raise CompilationError(f"the compiled loop returned status {status}")
-        return acc_out, out
+        return self._run(acc0, (e3s, int(e3s_stride), None, 0, 1, 1.0), noise, p, rows, log_every)
 
     def from_knots(self, acc0, knots, g0: int, half_steps_per_knot: int, knot_step_s: float, noise, p, rows, log_every):
         """As a call, one RK4 step per tick, the environment interpolated in the native loop from
         ``knots`` (``(K, ENV_SIZE)`` rows, position and velocity in their own fields; tick ``k``'s stages at
         half steps ``g0 + 2 k .. + 2``, a knot every ``half_steps_per_knot`` half steps)."""
-        ticks = rows * log_every
         if self.n_e3s != 3 * ENV_SIZE:
             raise ValueError("NativeLoop.from_knots: the loop takes more than one RK4 step per tick")
-        acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
         knots = np.ascontiguousarray(knots, dtype=np.float64)
-        noise = np.asfortranarray(noise, dtype=np.float64)
-        p = np.ascontiguousarray(p, dtype=np.float64)
-        last = (g0 + 2 * ticks) // half_steps_per_knot + (1 if (g0 + 2 * ticks) % half_steps_per_knot else 0)
+        end = g0 + 2 * rows * log_every
+        last = end // half_steps_per_knot + (1 if end % half_steps_per_knot else 0)
         if knots.ndim != 2 or knots.shape[1] != ENV_SIZE or knots.shape[0] <= last:
             raise ValueError(f"NativeLoop.from_knots: knots of shape {knots.shape}, needs ({last + 1}+, {ENV_SIZE})")
-        if acc0.size != self.n_acc or noise.size != self.n_noise * ticks or p.size != self.n_p:
-            raise ValueError("NativeLoop.from_knots: acc0, noise or p has the wrong size")
+        environment = (None, 0, knots, int(g0), int(half_steps_per_knot), float(knot_step_s))
+        return self._run(acc0, environment, noise, p, rows, log_every)
+
+    def _run(self, acc0, environment, noise, p, rows: int, log_every: int):
+        """One native call; ``environment = (e3s, e3s_stride, knots, g0, P, h_knot)`` (None: absent)."""
+        ticks = rows * log_every
+        acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
+        noise = np.asfortranarray(noise, dtype=np.float64)
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        for got, want, what in (
+            (acc0.size, self.n_acc, "acc0"),
+            (noise.size, self.n_noise * ticks, "noise"),
+            (p.size, self.n_p, "p"),
+        ):
+            if got != want:
+                raise ValueError(f"NativeLoop: {what} has {got} values, needs {want}")
+        e3s, stride, knots, g0, P, h_knot = environment
         acc_out = np.empty(self.n_acc)
         out = np.empty((self.n_row, rows), order="F")
-        ptr = ctypes.c_void_p
-        status = self._knots_entry(
-            ptr(acc0.ctypes.data),
-            ptr(knots.ctypes.data),
+
+        def ptr(a):
+            return ctypes.c_void_p(None if a is None else a.ctypes.data)
+
+        status = self._entry(
+            ptr(acc0),
+            ptr(e3s),
+            ctypes.c_longlong(stride),
+            ptr(knots),
             ctypes.c_longlong(g0),
-            ctypes.c_longlong(half_steps_per_knot),
-            ctypes.c_double(knot_step_s),
-            ptr(noise.ctypes.data),
-            ptr(p.ctypes.data),
+            ctypes.c_longlong(P),
+            ctypes.c_double(h_knot),
+            ptr(noise),
+            ptr(p),
             ctypes.c_longlong(rows),
             ctypes.c_longlong(log_every),
-            ptr(acc_out.ctypes.data),
-            ptr(out.ctypes.data),
-            ptr(self._iw.ctypes.data),
-            ptr(self._w.ctypes.data),
+            ptr(acc_out),
+            ptr(out),
+            ptr(self._iw),
+            ptr(self._w),
         )
         if status != 0:
             raise CompilationError(f"the compiled loop returned status {status}")
