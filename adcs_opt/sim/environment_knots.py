@@ -89,17 +89,10 @@ class EnvironmentKnots:
         ``(g0 + i) // P`` (``P`` grid steps per knot interval), position and velocity from the orbit. None
         when the grid is not aligned with the knots (then :meth:`rows`)."""
         tk, r, v, env_k = self._knots(t_grid)
-        dt = t_grid[1] - t_grid[0]
-        P = int(round(self.step_s / dt))
-        k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
-        if (
-            P < 1
-            or abs(P * dt - self.step_s) > 1e-9 * self.step_s
-            or abs(tk[k0] - t_grid[0]) > 1e-9 * max(1.0, self.step_s)
-            or np.max(np.abs(t_grid - (t_grid[0] + dt * np.arange(t_grid.size)))) > 1e-6 * dt
-            or k0 + (t_grid.size - 1 + P - 1) // P >= tk.size
-        ):
+        aligned = self._alignment(t_grid, tk, whole_intervals=False)
+        if aligned is None:
             return None
+        P, k0 = aligned
         knots = np.array(env_k[:, k0:].T, order="C")
         knots[:, ENV_SLICES["r_I"]], knots[:, ENV_SLICES["v_I"]] = r[:, k0:].T, v[:, k0:].T
         return knots, 0, P
@@ -129,23 +122,33 @@ class EnvironmentKnots:
         env[ENV_SLICES["r_I"]], env[ENV_SLICES["v_I"]] = hermite(t_grid, tk, r, v)
         return env
 
+    def _alignment(self, t_grid, tk, *, whole_intervals: bool):
+        """``(P, k0)`` when the uniform grid ``t_grid`` starts on knot ``k0`` and ``P`` of its steps make
+        one knot interval, the knots ``tk`` covering it (``whole_intervals``: ending on a knot too); else None."""
+        dt = t_grid[1] - t_grid[0]
+        P = int(round(self.step_s / dt))
+        k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
+        n = t_grid.size - 1
+        if (
+            P < 1
+            or abs(P * dt - self.step_s) > 1e-9 * self.step_s
+            or abs(tk[k0] - t_grid[0]) > 1e-9 * max(1.0, self.step_s)
+            or (whole_intervals and n % P)
+            or k0 + (n + P - 1) // P >= tk.size
+            or np.max(np.abs(t_grid - (t_grid[0] + dt * np.arange(t_grid.size)))) > 1e-6 * dt
+        ):
+            return None
+        return P, k0
+
     def _aligned(self, t_grid, tk, env_k, r, v, *, rows: bool = False):
         """The same interpolation by broadcasting when the grid starts on a knot and a whole number
         ``p`` of its steps makes one knot interval (the usual case): no gather, ~3x faster.
         ``rows``: the ``(N, ENV_SIZE)`` layout, the same values."""
-        dt = t_grid[1] - t_grid[0]
-        p = int(round(self.step_s / dt))
-        k0 = int(round((t_grid[0] - tk[0]) / self.step_s))
-        n_int = (t_grid.size - 1) // p
-        if (
-            p < 1
-            or abs(p * dt - self.step_s) > 1e-9 * self.step_s
-            or abs(tk[k0] - t_grid[0]) > 1e-9 * max(1.0, self.step_s)
-            or (t_grid.size - 1) % p
-            or k0 + n_int >= tk.size
-            or np.max(np.abs(t_grid - (t_grid[0] + dt * np.arange(t_grid.size)))) > 1e-6 * dt
-        ):
+        aligned = self._alignment(t_grid, tk, whole_intervals=True)
+        if aligned is None:
             return None
+        p, k0 = aligned
+        n_int = (t_grid.size - 1) // p
         s = np.arange(p) / p  # weights inside one knot interval (the knot itself first)
         if rows:
             return self._aligned_rows(s, p, k0, n_int, env_k, r, v)
