@@ -18,8 +18,11 @@ Function in CasADi's virtual machine.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
+import platform
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -37,6 +40,14 @@ CACHE_MAX_ENV = "ADCS_OPT_CACHE_MAX_MB"
 DEFAULT_CACHE_MAX_MB = 500.0
 #: Temporary files of an interrupted build older than this are removed by the eviction [s].
 STALE_TEMP_S = 3600.0
+#: Flags of the libraries built here. ``-march=native``: this CPU's vector units (the cache key holds
+#: the CPU, so a cache shared between machines never hands one a library it cannot run);
+#: ``-ffp-contract=off``: no fused multiply-adds, so the native code rounds exactly as CasADi's VM and
+#: numpy do (GCC fuses by default in GNU C when the target has FMA); ``-fno-math-errno``: ``sqrt``
+#: inlined without its errno branch (same results).
+NATIVE_CFLAGS = "-O3 -march=native -ffp-contract=off -fno-math-errno"
+#: The same without ``-march=native``, for compilers that do not take it.
+PORTABLE_CFLAGS = "-O3 -ffp-contract=off -fno-math-errno"
 
 
 class CompilationError(RuntimeError):
@@ -195,7 +206,7 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), ext
             with open(Path(tmp) / cname, "a", encoding="utf-8") as fh:
                 fh.write(extra_source)
         out = Path(tmp) / "out.so"
-        cmd = [cc, opt_level, "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(out), "-lm"]
+        cmd = [cc, *shlex.split(opt_level), "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(out), "-lm"]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
         except OSError as exc:
@@ -208,13 +219,41 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), ext
         return out.read_bytes()
 
 
+@functools.lru_cache(maxsize=None)
+def _takes_native_flags(cc: str) -> bool:
+    """Whether ``cc`` compiles with :data:`NATIVE_CFLAGS` (not every compiler knows ``-march=native``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text("double probe(double x) { return x * x; }\n", encoding="utf-8")
+        cmd = [cc, *shlex.split(NATIVE_CFLAGS), "-c", str(src), "-o", str(Path(tmp) / "probe.o")]
+        try:
+            return subprocess.run(cmd, capture_output=True).returncode == 0
+        except OSError:
+            return False
+
+
+@functools.lru_cache(maxsize=1)
+def _cpu_identity() -> str:
+    """The processor model and its instruction-set flags (what ``-march=native`` compiles for)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            lines = [ln for ln in fh if ln.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part")]
+        return "".join(sorted(set(lines)))
+    except OSError:
+        return platform.machine() + platform.processor()
+
+
 def _shared_library(fn: ca.Function, opt_level: str, *, extra=(), extra_source: str = "") -> Path:
     """Generate C for ``fn`` (with the Functions ``extra`` and the C text ``extra_source``), compile it to
     a shared library (cached and checked), return its path."""
     cc = compiler()
     if cc is None:
         raise CompilationError("no C compiler found (set CC or install gcc); use compile=False to run in CasADi's VM")
+    if opt_level == NATIVE_CFLAGS and not _takes_native_flags(cc):
+        opt_level = PORTABLE_CFLAGS
     material = fn.serialize() + "".join(f.serialize() for f in extra) + extra_source + opt_level
+    if "native" in opt_level:
+        material += _cpu_identity()
     key = hashlib.sha256(material.encode()).hexdigest()[:20]
     directory = cache_dir()
     so = directory / f"{fn.name()}_{key}.so"
@@ -238,7 +277,7 @@ def _shared_library(fn: ca.Function, opt_level: str, *, extra=(), extra_source: 
     return so
 
 
-def compile_function(fn: ca.Function, *, opt_level: str = "-O2") -> ca.Function:
+def compile_function(fn: ca.Function, *, opt_level: str = NATIVE_CFLAGS) -> ca.Function:
     """Native version of ``fn`` as a ``casadi.Function`` (``casadi.external``), built once and cached.
 
     Use it inside other CasADi expressions; for calls from Python in a loop prefer
@@ -260,7 +299,7 @@ class NativeFunction:
     the one CasADi's code generator documents (``f(arg, res, iw, w, mem)``, ``f_work``).
     """
 
-    def __init__(self, fn: ca.Function, *, opt_level: str = "-O2"):
+    def __init__(self, fn: ca.Function, *, opt_level: str = NATIVE_CFLAGS):
         self.function = fn
         self.name = fn.name()
         path = _shared_library(fn, opt_level)

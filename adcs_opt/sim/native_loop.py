@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 
 from adcs_opt.models.context import ENV_SIZE, ENV_SLICES
-from adcs_opt.sim.compile import CompilationError, _shared_library
+from adcs_opt.sim.compile import NATIVE_CFLAGS, CompilationError, _shared_library
 
 # The knot interpolation in the driver takes position and velocity as the first six fields.
 if (ENV_SLICES["r_I"], ENV_SLICES["v_I"]) != (slice(0, 3), slice(3, 6)):
@@ -116,7 +116,7 @@ def driver_source(plain: ca.Function, logged: ca.Function, *, name: str = "loop_
 class NativeLoop:
     """``(acc0, e3s, noise, p, rows, log_every) -> (acc_end, rows (n_row, rows))`` in one native call."""
 
-    def __init__(self, plain: ca.Function, logged: ca.Function, *, opt_level: str = "-O2"):
+    def __init__(self, plain: ca.Function, logged: ca.Function, *, opt_level: str = NATIVE_CFLAGS):
         self.n_acc, self.n_e3s = logged.size1_in(0), logged.size1_in(1)
         self.n_noise, self.n_p, self.n_row = logged.size1_in(2), logged.size1_in(3), logged.size1_out(1)
         so = _shared_library(logged, opt_level, extra=(plain,), extra_source=driver_source(plain, logged))

@@ -157,3 +157,37 @@ def test_help_documents_the_cache_and_how_to_clear_it(capsys):
     out = capsys.readouterr().out
     assert "$ADCS_OPT_CACHE" in out and "rm -rf ~/.cache/adcs_opt/compiled" in out
     assert f"$ADCS_OPT_CACHE_MAX_MB (default {cc.DEFAULT_CACHE_MAX_MB:g})" in out
+
+
+@pytest.mark.skipif(cc.compiler() is None, reason="no C compiler")
+def test_native_flags_round_as_the_vm_does():
+    """-march=native with -ffp-contract=off: no fused multiply-add changes a rounding (a*b + c where
+    FMA and two roundings differ), so the library equals CasADi's VM bit for bit."""
+    x = ca.SX.sym("x", 3)
+    f = ca.Function(f"fma_probe_{uuid.uuid4().hex[:6]}", [x], [x[0] * x[1] + x[2], ca.sqrt(x[0]) * x[1] - x[2]])
+    rng = np.random.default_rng(3)
+    native = cc.NativeFunction(f)
+    for v in rng.uniform(0.1, 10.0, (200, 3)):
+        v[2] = -v[0] * v[1]  # the sum cancels: FMA would keep the product's low bits
+        got = [float(np.ravel(o)[0]) for o in native(v)]
+        want = [float(o) for o in f(v)]
+        assert got == want
+
+
+def test_a_compiler_without_march_native_gets_the_portable_flags(tmp_path, monkeypatch):
+    if cc.compiler() is None:
+        pytest.skip("no C compiler")
+    real = cc.compiler()
+    wrapper = tmp_path / "cc_no_native"
+    wrapper.write_text(
+        f'#!/bin/sh\nfor a in "$@"; do [ "$a" = "-march=native" ] && exit 1; done\nexec {real} "$@"\n', encoding="utf-8"
+    )
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("ADCS_OPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", str(wrapper))
+    cc._takes_native_flags.cache_clear()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", cc.CompilerWarning)
+        f = cc.NativeFunction(_fn(f"portable_{uuid.uuid4().hex[:6]}"))
+    np.testing.assert_allclose(f([1.0, 2.0]), [2.0, 4.0])
+    assert not cc._takes_native_flags(str(wrapper))
