@@ -112,7 +112,12 @@ def precession_angles_iau76(jd_tt):
 
     ``jd_tt`` is the TT Julian date: float, numpy array or CasADi symbol.
     """
-    T = (jd_tt - JD_J2000) / 36525.0
+    return precession_angles_iau76_centuries((jd_tt - JD_J2000) / 36525.0)
+
+
+def precession_angles_iau76_centuries(T):
+    """:func:`precession_angles_iau76` at ``T`` Julian centuries of TT since J2000 (a small number:
+    single precision holds it to seconds, where a Julian date of ~2.46e6 days holds 0.25 day)."""
     zeta = (2306.2181 * T + 0.30188 * T * T + 0.017998 * T * T * T) * _ARCSEC
     theta = (2004.3109 * T - 0.42665 * T * T - 0.041833 * T * T * T) * _ARCSEC
     z = (2306.2181 * T + 1.09468 * T * T + 0.018203 * T * T * T) * _ARCSEC

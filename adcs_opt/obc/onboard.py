@@ -6,8 +6,8 @@ Per tick, :meth:`OnboardComputer.step`
 1. resets the propagated state ``[r_I, v_I]`` to the GPS fix when a valid fix is available and at
    least ``gps_reset_interval_s`` have passed since the last reset (``bk.where``, branch-free);
 2. evaluates the on-board environment at the (reset) position: the sun direction from the
-   spacecraft (low-precision sun of :func:`adcs_opt.models.environment.sun_position_eci` at the
-   Julian date ``jd_epoch + t/86400``) and the IGRF field truncated to ``igrf_degree``
+   spacecraft (low-precision sun of :func:`adcs_opt.models.environment.sun_position_eci` at
+   ``T_epoch + t / (86400 * 36525)`` Julian centuries since J2000, which float32 holds to seconds) and the IGRF field truncated to ``igrf_degree``
    (:func:`adcs_opt.models.environment.igrf_ecef`, with the IGRF coefficients frozen at the
    epoch's decimal year, rotated to ECI by the sidereal angle ``theta(t) = theta0 + theta_dot t``,
    ``theta0`` and ``theta_dot`` from the IAU-82 GMST of :func:`adcs_opt.models.frames.gmst_rad` at the
@@ -31,8 +31,9 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.errors import AdcsOptError
-from adcs_opt.models.environment import decimal_year, igrf_ecef, sun_position_eci
-from adcs_opt.models.frames import dcm_teme_from_gcrs, ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
+from adcs_opt.models.environment import decimal_year, igrf_ecef
+from adcs_opt.models.environment.sun import sun_position_centuries
+from adcs_opt.models.frames import JD_J2000, dcm_teme_from_gcrs, ecef_to_eci, eci_to_ecef, gmst_rad, julian_date
 from adcs_opt.models.orbit import two_body_j2_acceleration
 from adcs_opt.models.plant import Signal
 
@@ -128,6 +129,7 @@ class OnboardComputer:
         self.config = config
         self.gps = gps
         self.jd_epoch = julian_date(config.epoch_utc)
+        self.centuries_epoch = (self.jd_epoch - JD_J2000) / 36525.0
         self.decimal_year = decimal_year(config.epoch_utc)
         self.theta0 = float(gmst_rad(self.jd_epoch))
         self.A_TEME_I = dcm_teme_from_gcrs(self.jd_epoch)
@@ -147,7 +149,8 @@ class OnboardComputer:
 
     def environment(self, r_I, t):
         """On-board ``sun_I`` (unit, from the spacecraft) and ``B_I`` [T] at ECI position ``r_I`` and time ``t``."""
-        r_sun = sun_position_eci(self.jd_epoch + t / 86400.0)
+        # Centuries since J2000 from the epoch's (a constant) plus t: float keeps seconds of it.
+        r_sun = sun_position_centuries(self.centuries_epoch + t / (86400.0 * 36525.0))
         sun_I = r_sun - r_I
         sun_I = sun_I / bk.norm(sun_I)
         theta = self.sidereal_angle(t)

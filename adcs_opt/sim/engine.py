@@ -18,8 +18,9 @@ Design:
 * The orbit and the environment do not depend on the attitude, so they are computed ahead, chunk by
   chunk, vectorised over the half-step grid the RK4 stages need.
 * All randomness comes from one ``numpy.random.Generator`` seeded by the scenario: sensor and plant
-  noise are drawn once per chunk as an array (tick-major), so a run is reproducible bit for bit and
-  the chunk length does not change it.
+  noise are drawn once per chunk as an array (tick-major, only the samples due:
+  :mod:`adcs_opt.sim.noise`), so a run is reproducible bit for bit and the chunk length does not
+  change it.
 * Logged rows are outputs of the loop at the log period: row ``j`` is tick ``j log_every``, from
   ``t = 0`` to the last logged tick at or before the end time.
 * A diverging state stops the run but keeps every row before it: the result carries the error.
@@ -252,9 +253,11 @@ def run(
             rows_now = min(rows_chunk, n_rows_total - r0) if isinstance(chunk_fn, NativeLoop) else rows_chunk
             ticks_now = rows_now * log_every
             t_grid = k0 * T + (sim.step_s / 2) * np.arange(2 * loop.substeps * ticks_now + 1)
-            # Tick-major draws: the stream does not depend on the chunk length.
-            noise = np.asfortranarray(rng.standard_normal((ticks_now, loop.noise_size)).T)
-            one_step = isinstance(chunk_fn, NativeLoop) and loop.substeps == 1
+            # Only the entries due, tick-major: the draws do not depend on the chunk length.
+            draws = loop.noise_stream.draw(rng, k0, ticks_now)
+            native = isinstance(chunk_fn, NativeLoop)
+            noise = draws if native else loop.noise_stream.expand(draws, k0, ticks_now)
+            one_step = native and loop.substeps == 1
             knots = env_source.knot_rows(t_grid) if one_step and hasattr(env_source, "knot_rows") else None
             if knots is not None:
                 # The native loop interpolates the knots itself (the same doubles as the numpy grid).
@@ -345,7 +348,7 @@ def _compiled_loop(loop: ClosedLoop, use_native: bool):
     """The native chunk loop (:class:`NativeLoop`), or CasADi's VM on the rolled Function."""
     if use_native:
         try:
-            return NativeLoop(*loop.tick_functions())
+            return NativeLoop(*loop.tick_functions(), loop.noise_stream)
         except CompilationError as exc:
             warnings.warn(
                 f"native code unavailable, running in CasADi's virtual machine (slower): {exc}. "

@@ -15,8 +15,9 @@ At tick ``k`` (``t = k T``), with the accumulator ``acc = [k, x_plant, x_sensors
 (the generated C holds one tick and loops; its size does not depend on the chunk length), so Python
 calls native code once per chunk. :meth:`ClosedLoop.reference_tick` is the per-tick reference path:
 the same Functions called one by one from Python, with the schedule and the hold in numpy.
-Both take one noise array per chunk, ``(noise_size, ticks)``, drawn tick-major from the run's
-generator (so the chunk length does not change the draws).
+Both take one noise array per chunk, ``(noise_size, ticks)``, expanded from the draws of the run's
+generator (:class:`adcs_opt.sim.noise.NoiseStream`: only the entries due, tick-major, so the chunk
+length does not change the draws); the native loop takes the draws themselves.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from adcs_opt.fsw.sensing import SensorLayout
 from adcs_opt.models.context import ENV_FIELDS, ENV_SIZE, ENV_SLICES
 from adcs_opt.models.plant import Plant
 from adcs_opt.sim.integrators import rk4_zoh_function
+from adcs_opt.sim.noise import NoiseStream
 from adcs_opt.sim.sensing import SamplingSchedule, sensor_columns, sensor_function, single_sensor_function
 from adcs_opt.sim.truth import truth_function, truth_signals
 
@@ -88,6 +90,13 @@ class ClosedLoop:
         self.noise_size = self.nn_s + self.nn_p
         self.e3s_size = 3 * ENV_SIZE * self.substeps
         self.schedule = SamplingSchedule.of(self.layouts, self.T)
+        # Each noise entry is drawn only on the ticks its sensor is due (the plant's on every tick).
+        self.noise_stream = NoiseStream(
+            np.concatenate(
+                [np.full(lay.sensor.noise_size, r) for lay, r in zip(self.layouts, self.schedule.ratio)]
+                + [np.ones(self.nn_p, dtype=np.int64)]
+            )
+        )
         self.plant_tick = rk4_zoh_function(plant.dynamics, self.h, self.substeps, name="plant_tick")
         slices = plant.slices("state")
         self.sensors = (

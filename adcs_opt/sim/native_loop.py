@@ -16,6 +16,7 @@ import numpy as np
 
 from adcs_opt.models.context import ENV_SIZE, ENV_SLICES
 from adcs_opt.sim.compile import NATIVE_CFLAGS, CompilationError, _shared_library
+from adcs_opt.sim.noise import NoiseStream
 
 # The knot interpolation in the driver takes position and velocity as the first six fields.
 if (ENV_SLICES["r_I"], ENV_SLICES["v_I"]) != (slice(0, 3), slice(3, 6)):
@@ -55,10 +56,14 @@ static void {name}_env_at(const casadi_real* knots, casadi_int g, casadi_int P, 
   }}
 }}
 
+/* Noise entry i is drawn on the ticks k with k % ratio[i] == 0 (adcs_opt.sim.noise.NoiseStream). */
+static const casadi_int {name}_noise_ratio[{n_noise_decl}] = {{{noise_ratio}}};
+
 /* Closed-loop chunk: row r is the logged tick r * log_every; acc is copied between ticks. Tick k's
    environment: with knots, interpolated here (one RK4 step per tick: half steps g0 + 2 k, + 1, + 2);
    else read at e3s + k * e3s_stride (the stage columns one after the other, stride n_e3s, or
-   overlapping windows of the half-step grid). */
+   overlapping windows of the half-step grid). noise holds the chunk's draws, tick after tick the
+   entries due on that tick (absolute tick acc0[0] + k); the others are 0. */
 CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s, casadi_int e3s_stride,
     const casadi_real* knots, casadi_int g0, casadi_int P, casadi_real h_knot, const casadi_real* noise,
     const casadi_real* p, casadi_int n_rows, casadi_int log_every, casadi_real* acc_out, casadi_real* rows,
@@ -66,9 +71,12 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
   casadi_real env3[3 * {n_env}];
   const casadi_real* arg[{sz_arg}];
   casadi_real* res[{sz_res}];
-  casadi_real a0[{n_acc}], a1[{n_acc}];
+  casadi_real a0[{n_acc}], a1[{n_acc}], nz[{n_noise_decl}];
+  casadi_int phase[{n_noise_decl}];
   casadi_int r, j, i, st, k = 0;
   for (i = 0; i < {n_acc}; ++i) a0[i] = acc0[i];
+  /* Countdown to each entry's next draw: no division per tick. */
+  for (i = 0; i < {n_noise}; ++i) phase[i] = ((casadi_int)acc0[0]) % {name}_noise_ratio[i];
   for (r = 0; r < n_rows; ++r) {{
     for (j = 0; j < log_every; ++j, ++k) {{
       if (knots) {{
@@ -78,7 +86,11 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
         arg[1] = e3s + k * e3s_stride;
       }}
       arg[0] = a0;
-      arg[2] = noise + k * {n_noise};
+      for (i = 0; i < {n_noise}; ++i) {{
+        nz[i] = phase[i] == 0 ? *noise++ : 0.0;
+        phase[i] = phase[i] + 1 == {name}_noise_ratio[i] ? 0 : phase[i] + 1;
+      }}
+      arg[2] = nz;
       arg[3] = p;
       res[0] = a1;
       if (j == 0) {{
@@ -97,9 +109,15 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
 """
 
 
-def driver_source(plain: ca.Function, logged: ca.Function, *, name: str = "loop_chunk") -> str:
-    """C text of the chunk driver for the tick Functions ``plain`` and ``logged`` (same inputs)."""
+def driver_source(plain: ca.Function, logged: ca.Function, noise_ratio, *, name: str = "loop_chunk") -> str:
+    """C text of the chunk driver for the tick Functions ``plain`` and ``logged`` (same inputs), the
+    noise entry ``i`` drawn every ``noise_ratio[i]`` ticks."""
+    ratio = [int(r) for r in noise_ratio]
+    if len(ratio) != logged.size1_in(2) or min(ratio, default=1) < 1:
+        raise ValueError(f"driver_source: noise_ratio {ratio} for {logged.size1_in(2)} noise entries")
     return _DRIVER.format(
+        noise_ratio=", ".join(map(str, ratio)) or "1",
+        n_noise_decl=max(1, len(ratio)),
         name=name,
         plain=plain.name(),
         logged=logged.name(),
@@ -114,12 +132,17 @@ def driver_source(plain: ca.Function, logged: ca.Function, *, name: str = "loop_
 
 
 class NativeLoop:
-    """``(acc0, e3s, noise, p, rows, log_every) -> (acc_end, rows (n_row, rows))`` in one native call."""
+    """``(acc0, e3s, noise, p, rows, log_every) -> (acc_end, rows (n_row, rows))`` in one native call.
 
-    def __init__(self, plain: ca.Function, logged: ca.Function, *, opt_level: str = NATIVE_CFLAGS):
+    ``noise`` is the chunk's flat draw stream of ``noise_stream`` (:class:`adcs_opt.sim.noise.NoiseStream`)
+    from the accumulator's tick ``acc0[0]``; the loop scatters it into each tick's noise vector."""
+
+    def __init__(self, plain: ca.Function, logged: ca.Function, noise_stream: NoiseStream, *, opt_level: str = NATIVE_CFLAGS):
         self.n_acc, self.n_e3s = logged.size1_in(0), logged.size1_in(1)
         self.n_noise, self.n_p, self.n_row = logged.size1_in(2), logged.size1_in(3), logged.size1_out(1)
-        so = _shared_library(logged, opt_level, extra=(plain,), extra_source=driver_source(plain, logged))
+        self.noise_stream = noise_stream
+        source = driver_source(plain, logged, noise_stream.ratio)
+        so = _shared_library(logged, opt_level, extra=(plain,), extra_source=source)
         self.library = so
         self._lib = ctypes.CDLL(str(so))
         for f in (plain, logged):
@@ -163,11 +186,12 @@ class NativeLoop:
         """One native call; ``environment = (e3s, e3s_stride, knots, g0, P, h_knot)`` (None: absent)."""
         ticks = rows * log_every
         acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
-        noise = np.asfortranarray(noise, dtype=np.float64)
+        noise = np.ascontiguousarray(noise, dtype=np.float64).reshape(-1)
         p = np.ascontiguousarray(p, dtype=np.float64)
+        draws = self.noise_stream.count(int(acc0[0]), ticks) if acc0.size == self.n_acc else -1
         for got, want, what in (
             (acc0.size, self.n_acc, "acc0"),
-            (noise.size, self.n_noise * ticks, "noise"),
+            (noise.size, draws, "noise"),
             (p.size, self.n_p, "p"),
         ):
             if got != want:

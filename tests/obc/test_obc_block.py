@@ -97,8 +97,10 @@ def test_onboard_references_against_truth_environment():
                 [e["sun_angle_error"], e["B_angle_error"], abs(e["B_magnitude_error"]) / np.linalg.norm(B_true)]
             )
     errs13, errs5 = np.array(errs13), np.array(errs5)
-    # Same models: only the linearised sidereal angle differs from the truth path.
-    assert np.max(errs13[:, 0]) < 1e-12
+    # Same models: only the linearised sidereal angle differs from the truth path, and the sun's time
+    # argument (centuries since J2000 on board, a Julian date of ~2.46e6 days in the truth: 5e-11 s
+    # of round-off there, 1e-11 rad of sun direction).
+    assert np.max(errs13[:, 0]) < 2e-11
     assert np.max(errs13[:, 1]) < 1e-7
     # Truncation to degree 5 costs a fraction of a degree in direction and ~1 % in magnitude.
     assert 1e-4 < np.max(errs5[:, 1]) < np.deg2rad(2.0)

@@ -129,8 +129,9 @@ def test_one_library_serves_every_duration_and_chunk(tmp_path, monkeypatch):
     for duration, chunk in ((13.0, 3000.0), (61.0, 7.0), (200.0, 50.0)):
         assert run(dataclasses.replace(sim, chunk_s=chunk), duration_s=duration).error is None
     assert sorted(p.name for p in (tmp_path / "compiled").glob("*.so")) == entries
-    plain, logged = sim.loop().tick_functions()
-    assert "n_rows" in driver_source(plain, logged)  # the row count is an argument, not a constant
+    loop = sim.loop()
+    plain, logged = loop.tick_functions()
+    assert "n_rows" in driver_source(plain, logged, loop.noise_stream.ratio)  # the row count is an argument, not a constant
 
 
 def test_quiet_tick_switch_equals_the_full_chain():

@@ -20,7 +20,7 @@ import numpy as np
 
 from adcs_opt import backend as bk
 from adcs_opt.conventions import AU_M
-from adcs_opt.models.frames import julian_date, precession_angles_iau76
+from adcs_opt.models.frames import julian_date, precession_angles_iau76_centuries
 
 _DEG = np.pi / 180.0
 
@@ -44,7 +44,15 @@ def sun_position_eci(t):
         jd = t
     else:
         jd = np.asarray(t, dtype=float)
-    T = (jd - 2451545.0) / 36525.0
+    return sun_position_centuries((jd - 2451545.0) / 36525.0)
+
+
+def sun_position_centuries(T):
+    """:func:`sun_position_eci` at ``T`` Julian centuries since J2000 (UT1 = TT assumed as there).
+
+    The time argument of on-board code: ``T_epoch + t / (86400 * 36525)`` keeps its resolution in
+    single precision (a Julian date of ~2.46e6 days holds 0.25 day in float, 0.04 deg of sun).
+    """
     mean_lon = (280.460 + 36000.771 * T) * _DEG
     M = (357.5291092 + 35999.05034 * T) * _DEG
     ecl_lon = mean_lon + (1.914666471 * bk.sin(M) + 0.019994643 * bk.sin(2.0 * M)) * _DEG
@@ -52,12 +60,12 @@ def sun_position_eci(t):
     eps = (23.439291 - 0.0130042 * T) * _DEG
     r = r_au * AU_M
     x, y, z = r * bk.cos(ecl_lon), r * bk.cos(eps) * bk.sin(ecl_lon), r * bk.sin(eps) * bk.sin(ecl_lon)
-    return _mod_to_gcrs(x, y, z, jd)
+    return _mod_to_gcrs(x, y, z, T)
 
 
-def _mod_to_gcrs(x, y, z, jd):
-    """``A_MI^T r_MOD`` elementwise (works on scalars, (N,) arrays and CasADi symbols)."""
-    zeta, theta, zz = precession_angles_iau76(jd)
+def _mod_to_gcrs(x, y, z, T):
+    """``A_MI^T r_MOD`` elementwise at ``T`` centuries since J2000 (scalars, (N,) arrays, CasADi)."""
+    zeta, theta, zz = precession_angles_iau76_centuries(T)
     # A_MI = R3(-z) R2(theta) R3(-zeta); apply its transpose R3(zeta) R2(-theta) R3(z).
     cz, sz = bk.cos(zz), bk.sin(zz)
     x1, y1 = cz * x + sz * y, -sz * x + cz * y  # R3(z)
