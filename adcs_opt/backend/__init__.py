@@ -338,6 +338,64 @@ def shared_function(name: str):
     return decorate
 
 
+#: Traced branches: (name, if_true, if_false, shapes) -> (Function, single output). Bounded: the
+#: callables may be bound methods of blocks of many built simulations in one process.
+_BRANCHES: dict = {}
+_BRANCHES_MAX = 256
+
+
+def branch(name: str, flag, if_true, if_false, *args):
+    """``if_true(*args)`` where ``flag > 0.5``, else ``if_false(*args)``, computing only the one taken.
+
+    Both callables take the same array arguments and return arrays of the same shapes (one array or a
+    tuple). On numbers: a Python branch on the scalar ``flag`` (an array ``flag`` evaluates both and
+    selects entry-wise, as :func:`where`). On CasADi symbols: a call node of one never-inlined
+    Function wrapping a ``Switch`` over the two traced SX Functions, so the generated C holds each
+    branch once and runs only the one taken (an ``if``); derivatives flow through the taken branch.
+    The callables must be hashable and stable (module functions, bound methods): a branch is traced
+    once per ``(name, callables, argument shapes)``.
+    """
+    if not is_symbolic(flag, *args):
+        f = np.asarray(flag, dtype=float)
+        if f.ndim == 0:
+            return if_true(*args) if float(f) > 0.5 else if_false(*args)
+        a, b = if_true(*args), if_false(*args)
+        if isinstance(a, tuple):
+            return tuple(where(f > 0.5, x, y) for x, y in zip(a, b))
+        return where(f > 0.5, a, b)
+    shapes = tuple(_shape_of(a) for a in args)
+    key = (name, if_true, if_false, shapes)
+    if key not in _BRANCHES:
+        syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
+        traced = []
+        for tag, fn in (("taken", if_true), ("skipped", if_false)):
+            out = fn(*syms)
+            single = not isinstance(out, tuple)
+            outs = [ca.densify(ca.SX(o)) for o in ((out,) if single else out)]
+            g = ca.Function(f"{name}_{tag}", syms, outs, {"cse": True})
+            if g.has_free():
+                raise ValueError(f"branch {name!r} ({tag}) has free symbols: {g.get_free()}")
+            traced.append((g, single))
+        (g_true, single), (g_false, single_false) = traced
+        if single != single_false or [g_true.sparsity_out(i) for i in range(g_true.n_out())] != [
+            g_false.sparsity_out(i) for i in range(g_false.n_out())
+        ]:
+            raise ValueError(f"branch {name!r}: the two callables return different shapes")
+        switch = ca.Function.if_else(f"{name}_switch", g_true, g_false)
+        c = ca.MX.sym("flag")
+        mx_args = [ca.MX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
+        # The wrapper keeps the Switch a call in SX graphs (SX would inline both branches).
+        outs = switch(c > 0.5, *mx_args)
+        outs = list(outs) if isinstance(outs, (list, tuple)) else [outs]
+        wrapper = ca.Function(name, [c, *mx_args], outs, {"never_inline": True})
+        if len(_BRANCHES) >= _BRANCHES_MAX:
+            _BRANCHES.pop(next(iter(_BRANCHES)))
+        _BRANCHES[key] = (wrapper, single)
+    wrapper, single = _BRANCHES[key]
+    res = wrapper(flag, *[a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, float)) for a in args])
+    return res if single else tuple(res) if isinstance(res, (list, tuple)) else (res,)
+
+
 def _shape_of(a) -> tuple[int, int]:
     if isinstance(a, _CASADI_TYPES):
         return (a.size1(), a.size2())

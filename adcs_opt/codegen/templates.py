@@ -430,8 +430,9 @@ def readme(*, title, float32, dt, groups, blocks, block_docs, n_recorded, work) 
         "* no heap allocation (no malloc/calloc/realloc/free in the objects): the caller owns the state, the groups "
         f"and the work struct (`adcs_fsw_work`: {work['w']} reals of scratch, sizes as macros in `adcs_fsw.h`);",
         "* libm alone: no CasADi header, library or run-time; the mode logic and saturations are branch-free "
-        "(`fmin`/`fmax`/selects); the only branch is the tick's choice between the full step and the quiet step "
-        "(no fresh sensor sample: the measurement updates drop out).\n",
+        "(`fmin`/`fmax`/selects); the only branches run the work that only fresh samples need (the on-board "
+        "environment model, each measurement update for a valid sample, the magnetic LQR gain) on the ticks that "
+        "need it.\n",
         "## Build\n",
         "```sh\nmake                 # libadcs_fsw.a and ./example (CC, CFLAGS respected: make CC=clang CFLAGS=-O3)\n"
         "make run             # the example on the recorded inputs\n"

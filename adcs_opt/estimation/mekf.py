@@ -186,12 +186,11 @@ class MEKF(Estimator):
         for m in self.quaternions:
             v = flag(meas, m.sensor)
             q_m = get(meas, f"{m.sensor}.{m.output}", "measurement")
-            if bk.is_structural_zero(v):  # no sample: the update is the identity but for the reset's normalisation
-                P = unpack_sym(p, 6)
-                var = bk.vec(*[P[i, i] + float(m.R[i, i]) for i in range(3)])
-                q, resid = q / bk.norm(q), bk.zeros(3, like=v)
-            else:
-                q, beta, p, resid, var = _quaternion_update(q, beta, p, q_m, v, R=_hashable(m.R))
+            # Only a valid sample runs the update (a run-time branch in generated code).
+            R = _hashable(m.R)
+            q, beta, p, resid, var = bk.branch(
+                "mekf_quaternion_measurement", v, _StarTrackerStep(R, True), _StarTrackerStep(R, False), q, beta, p, q_m, v
+            )
             innovations.append(resid)
             variances.append(var)
 
@@ -199,11 +198,9 @@ class MEKF(Estimator):
             v = flag(meas, m.sensor)
             b = get(meas, f"{m.sensor}.{m.output}", "measurement")
             r_raw = get(refs, m.reference, "reference")
-            if bk.is_structural_zero(v):
-                var = _vector_innovation_variance(q, p, r_raw, m.sigma(r_raw))
-                q, resid = q / bk.norm(q), bk.zeros(3, like=v)
-            else:
-                q, beta, p, resid, var = _vector_update(q, beta, p, b, r_raw, m.sigma(r_raw), v)
+            q, beta, p, resid, var = bk.branch(
+                "mekf_vector_measurement", v, _vector_update, _vector_skip, q, beta, p, b, r_raw, m.sigma(r_raw), v
+            )
             innovations.append(resid)
             variances.append(var)
         return EstimatorUpdate(
@@ -227,7 +224,9 @@ class MEKF(Estimator):
 
 
 # The update and propagation are shared functions (:func:`adcs_opt.backend.shared_function`): in
-# generated code each has one body, called once per sensor and from both the full and quiet tick.
+# generated code each has one body, called once per sensor. An update runs only for a valid sample
+# (:func:`adcs_opt.backend.branch`); without one the state is the prior (the quaternion normalised, as
+# the reset would leave it with a zero correction) and the innovation zero.
 
 
 def _hashable(M) -> tuple:
@@ -246,6 +245,27 @@ def _measurement_update(q, beta, P, H, R, resid, v):
     K, S = gated_gain(P, H, R, v)
     dx = bk.matmul(K, resid)
     return _reset(q, dx), beta + bk.vec(dx[3], dx[4], dx[5]), pack_sym(joseph_update(P, K, H, R), 6), diag_of(S, 3)
+
+
+@dataclass(frozen=True)
+class _StarTrackerStep:
+    """The star-tracker update (``update``) or its skip, with the constant noise ``R`` (hashable: one
+    traced branch per ``R``)."""
+
+    R: tuple
+    update: bool
+
+    def __call__(self, q, beta, p, q_m, v):
+        if self.update:
+            return _quaternion_update(q, beta, p, q_m, v, R=self.R)
+        P = unpack_sym(p, 6)
+        var = bk.vec(*[P[i, i] + float(self.R[i][i]) for i in range(3)])
+        return q / bk.norm(q), beta, p, bk.zeros(3, like=v), var
+
+
+def _vector_skip(q, beta, p, b_meas, r_raw, sigma, v):
+    """No valid vector sample: the prior, a zero innovation, and the innovation variance."""
+    return q / bk.norm(q), beta, p, bk.zeros(3, like=v), _vector_innovation_variance(q, p, r_raw, sigma)
 
 
 @bk.shared_function("mekf_quaternion_update")

@@ -60,9 +60,10 @@ class FswContext:
     t: Any  #: on-board time since the epoch [s]
     dt: float  #: on-board computer period [s]
     bus: dict[str, Any]
-    #: True while building the *quiet-tick* variant of the chain: no sensor sample is fresh on this
-    #: tick, so freshness flags are the constant 0 and every measurement update drops out of the code.
-    quiet: bool = False
+    #: 1.0 on a tick that brings a fresh sample of a gated sensor (:attr:`FswBlock.gated_periods`),
+    #: else 0.0 (an expression of ``t``): work that only fresh samples need runs under
+    #: :func:`adcs_opt.backend.branch` on it (in generated code, only on those ticks).
+    fresh: Any = 1.0
 
     def get(self, key: str, *, reader: str = "block"):
         """The bus signal ``key``; a missing one raises :class:`FlightSoftwareError` naming both."""
@@ -128,8 +129,8 @@ class FswBlock(ABC):
     logs: tuple[Signal, ...] = ()
     #: plant inputs this block commands (``cmd.<input>``); allocation blocks only
     commands: tuple[str, ...] = ()
-    #: sample periods [s] whose freshness gates what the block publishes (the sensing block's): on a
-    #: tick where none is fresh the chain runs its quiet variant (:attr:`FswContext.quiet`)
+    #: sample periods [s] whose freshness gates what the block publishes (the sensing block's): the
+    #: chain's :attr:`FswContext.fresh` is 1 on the ticks where one of them is fresh
     gated_periods: tuple[float, ...] = ()
     emits_c: bool = True  #: False: the block has no C form and ``adcs-opt codegen`` refuses the chain, naming it
 

@@ -119,11 +119,8 @@ class FlightSoftware:
             parts.append(x0)
         return np.concatenate(parts)
 
-    def step(self, t, x_fsw, y, *, quiet: bool = False):
-        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick.
-
-        ``quiet`` builds the variant for ticks on which no sensor sample is fresh (:class:`FswContext`).
-        """
+    def step(self, t, x_fsw, y):
+        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick."""
         bus = {}
         i = 0
         for key, n in self.measurements:
@@ -133,7 +130,7 @@ class FlightSoftware:
         for s in self.command_signals:
             bus[f"held.{s.name}"] = x_fsw[i : i + s.size]
             i += s.size
-        ctx = FswContext(t=t, dt=self.dt, bus=bus, quiet=quiet)
+        ctx = FswContext(t=t, dt=self.dt, bus=bus, fresh=self._fresh(t))
         x_next, logs = [], []
         for b in self.blocks:
             xb = x_fsw[i : i + b.state_size]
@@ -158,11 +155,16 @@ class FlightSoftware:
         u_cmd = bk.concat(*u) if u else bk.zeros(0, like=t)
         return bk.concat(u_cmd, *x_next), u_cmd, (bk.concat(*logs) if logs else bk.zeros(0, like=t))
 
-    def _sx_function(self, name: str, *, quiet: bool) -> ca.Function:
+    def _fresh(self, t):
+        """:attr:`FswContext.fresh` at ``t``: 1.0 where a gated sample is fresh (always without gating)."""
+        periods = self.gated_periods()
+        return any_fresh(t, periods) if periods else 1.0 + 0.0 * t
+
+    def _sx_function(self, name: str) -> ca.Function:
         t = ca.SX.sym("t")
         x = ca.SX.sym("x_fsw", self.n_states)
         y = ca.SX.sym("y", self.n_measurements)
-        x_next, u, logs = self.step(t, x, y, quiet=quiet)
+        x_next, u, logs = self.step(t, x, y)
         f = ca.Function(
             name,
             [t, x, y],
@@ -184,36 +186,22 @@ class FlightSoftware:
         return tuple(sorted({p for b in self.blocks for p in b.gated_periods}))
 
     def function(self, name: str = "adcs_fsw") -> ca.Function:
-        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``.
+        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (one SX Function).
 
-        Two SX variants are built: the full tick, and the *quiet* tick on which no sensor sample is
-        fresh (every measurement update is then the identity and drops out of the code). The returned
-        MX Function switches between them on the tick's freshness (a ``Switch``: only one runs), so the
-        updates cost nothing on the ticks between samples and the result is the full tick's.
+        The work only fresh samples need (the on-board environment model, each measurement update,
+        the magnetic LQR gain) sits behind run-time branches (:func:`adcs_opt.backend.branch`): the
+        generated C holds it once and runs it only on the ticks that need it.
         """
-        full = self._sx_function(f"{name}_full", quiet=False)
-        periods = self.gated_periods()
-        if not periods:
-            return self._sx_function(name, quiet=False)
-        quiet = self._sx_function(f"{name}_quiet", quiet=True)
-        switch = ca.Function.conditional(f"{name}_switch", [quiet], full)
-        t = ca.MX.sym("t")
-        x = ca.MX.sym("x_fsw", self.n_states)
-        y = ca.MX.sym("y", self.n_measurements)
-        # Case 0 (quiet) when no gated sample is fresh, else the full tick.
-        index = ca.if_else(any_fresh(t, periods) > 0.5, 1, 0)
-        out = switch(index, t, x, y)
-        return ca.Function(name, [t, x, y], list(out), ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
+        return self._sx_function(name)
 
-    def block_functions(self, *, quiet: bool = False) -> tuple[ca.Function, ...]:
+    def block_functions(self) -> tuple[ca.Function, ...]:
         """One Function per block, in chain order: each block callable on its own (the C export's entry points).
 
         ``adcs_fsw_<block>(t, x, <bus keys>) -> (x_next, <published keys>, <log signals>)``: the block's
         :meth:`~adcs_opt.fsw.block.FswBlock.step` on a symbolic bus of every key published before it
         (``meas.*``, ``held.*`` and the earlier blocks' publications), keeping as inputs only the bus keys
         its outputs depend on. Inputs and outputs are named by their bus keys (``x`` / ``x_next`` only for a
-        block with states, logs ``log.<column prefix>``: ``log.est.q_BI``). ``quiet`` builds the
-        quiet-tick variant (:class:`~adcs_opt.fsw.block.FswContext`).
+        block with states, logs ``log.<column prefix>``: ``log.est.q_BI``).
         """
         sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
         sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})
@@ -222,7 +210,7 @@ class FlightSoftware:
             t = ca.SX.sym("t")
             x = ca.SX.sym("x", b.state_size)
             bus = {k: ca.SX.sym(k, *shape) for k, shape in sizes.items()}
-            st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), quiet=quiet), x)
+            st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), fresh=self._fresh(t)), x)
             outs = ([("x_next", ca.SX(st.x_next))] if b.state_size else []) + [
                 (k, ca.SX(v)) for k, v in st.publish.items()
             ]

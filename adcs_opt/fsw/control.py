@@ -127,7 +127,7 @@ class MagneticLQR(FswBlock):
         n_u, n_x = design.R.shape[0], design.P.shape[0]
         self._gain_shape = (n_u, n_x)
         # The gain depends on the measured field only, which changes at magnetometer samples: it is
-        # computed on the ticks that bring a fresh sample and held in the state on the quiet ticks.
+        # computed on the ticks that bring a fresh sample and held in the state in between.
         self.states = (Signal("gain", n_u * n_x, "-"),)
 
     def gain(self, B_B):
@@ -157,6 +157,12 @@ class MagneticLQR(FswBlock):
         # ~1e6 spread of H's diagonal (dipole vs wheel-torque weights) in a float32 build.
         return bk.solve_spd(H, rhs)
 
+    def _gain_vector(self, B_B, held):
+        """The gain at ``B_B``, column-major (``held``: the gain of the last fresh tick, unused)."""
+        n_u, n_x = self._gain_shape
+        K = self.gain(B_B)
+        return bk.vec(*[K[i, j] for j in range(n_x) for i in range(n_u)])
+
     @functools.cached_property
     def _gain_polynomials(self):
         """``H(b) = H0 + b_k H1[k] + b_k b_l H2[k, l]`` (k <= l) and ``B_d^T P A_d = N0 + b_k N1[k]``."""
@@ -179,11 +185,9 @@ class MagneticLQR(FswBlock):
         q = ctx.get("att.q_BI", reader=self.name)
         w = ctx.get("att.omega_BI_B", reader=self.name)
         n_u, n_x = self._gain_shape
-        if ctx.quiet:
-            K_vec = x
-        else:
-            K = self.gain(ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name))
-            K_vec = bk.vec(*[K[i, j] for j in range(n_x) for i in range(n_u)])
+        K_vec = bk.branch(
+            "magnetic_lqr_gain", ctx.fresh, self._gain_vector, _held_gain, ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name), x
+        )
         speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name) if self.n_wheels else 0.0 * w[0]
         u, error = _lqr_feedback(
             q,
@@ -206,6 +210,11 @@ class MagneticLQR(FswBlock):
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
         return BlockStep(x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error})
+
+
+def _held_gain(B_B, held):
+    """Between fresh samples the gain is the one held in the state."""
+    return held
 
 
 @bk.shared_function("magnetic_lqr_feedback")

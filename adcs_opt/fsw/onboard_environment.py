@@ -6,7 +6,7 @@ estimation and guidance read, and logs ``obc.r_I``, ``obc.sun_I``, ``obc.B_I``, 
 
 The propagator runs every tick. The environment model (sun, truncated IGRF) is evaluated on the
 ticks that bring a fresh sensor sample, the only ones on which a measurement uses it, and held in
-the block's state in between (:attr:`FswContext.quiet` ticks): its references are at most one
+the block's state in between (a run-time branch on :attr:`FswContext.fresh`): its references are at most one
 sensor period old between samples, as on an OBC that evaluates its models at the sensor rate.
 """
 
@@ -47,8 +47,8 @@ class OnboardEnvironment(FswBlock):
 
     def step(self, ctx: FswContext, x) -> BlockStep:
         n = self._n
-        held = (x[n : n + 3], x[n + 3 : n + 6]) if ctx.quiet else None
-        st = self.computer.step(x[0:n], ctx.group("meas"), ctx.t, ctx.dt, environment=held)
+        held = (x[n : n + 3], x[n + 3 : n + 6])
+        st = self.computer.step(x[0:n], ctx.group("meas"), ctx.t, ctx.dt, fresh=ctx.fresh, held=held)
         refs = st.refs
         return BlockStep(
             x_next=bk.concat(st.x_next, refs["sun_I"], refs["B_I"]),

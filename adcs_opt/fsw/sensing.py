@@ -95,9 +95,5 @@ class SampleFreshness(FswBlock):
             if sensor in self.held:
                 continue
             key = f"meas.{sensor}.valid"
-            out[key] = (
-                0.0 * ctx.get(key, reader=self.name)
-                if ctx.quiet
-                else ctx.get(key, reader=self.name) * fresh(ctx.t, period)
-            )
+            out[key] = ctx.get(key, reader=self.name) * fresh(ctx.t, period)
         return BlockStep(publish=out)

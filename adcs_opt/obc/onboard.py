@@ -158,12 +158,16 @@ class OnboardComputer:
         B_E = igrf_ecef(r_E, self.decimal_year, degree=int(self.config.igrf_degree))
         return sun_I, ecef_to_eci(B_E, theta, A_TEME_I=self.A_TEME_I)
 
-    def step(self, x_obc, meas: dict, t, dt: float, *, environment=None) -> OnboardStep:
+    def _environment_of(self, r_I, t, held_sun_I, held_B_I):
+        return self.environment(r_I, t)
+
+    def step(self, x_obc, meas: dict, t, dt: float, *, fresh=1.0, held=None) -> OnboardStep:
         """One tick at time ``t`` [s]: GPS reset, references, propagation by ``dt`` [s].
 
         ``meas`` holds ``"<gps>.r_I"``, ``"<gps>.v_I"`` and ``"<gps>.valid"`` (absent keys: no GPS).
-        ``environment = (sun_I, B_I)`` gives the references instead of evaluating the on-board
-        environment model (a flight software that evaluates it only when a sample needs it).
+        With ``held = (sun_I, B_I)`` the on-board environment model is evaluated only where ``fresh``
+        (a flight software that needs the references only when a sample is fresh; a run-time branch in
+        generated code), and the references are ``held`` elsewhere.
         """
         r, v, since = x_obc[0:3], x_obc[3:6], x_obc[6]
         key = f"{self.gps}.valid"
@@ -175,7 +179,10 @@ class OnboardComputer:
             since = (1.0 - do_reset) * since
         else:
             do_reset = 0.0 * since
-        sun_I, B_I = self.environment(r, t) if environment is None else environment
+        if held is None:
+            sun_I, B_I = self.environment(r, t)
+        else:
+            sun_I, B_I = bk.branch("onboard_environment", fresh, self._environment_of, _held_references, r, t, *held)
         refs = {"r_I": r, "v_I": v, "sun_I": sun_I, "B_I": B_I, "nadir_I": -r / bk.norm(r)}
         h = dt / self.config.n_substeps
         r_n, v_n = r, v
@@ -183,6 +190,10 @@ class OnboardComputer:
             r_n, v_n = rk4_orbit_step(r_n, v_n, h=h)
         since_next = bk.where(since >= _NEVER_RESET_S, _NEVER_RESET_S, since + dt)
         return OnboardStep(x_next=bk.concat(r_n, v_n, since_next), refs=refs, reset=do_reset)
+
+
+def _held_references(r_I, t, held_sun_I, held_B_I):
+    return held_sun_I, held_B_I
 
 
 def reference_errors(refs: dict, *, r_I, sun_I, B_I) -> dict[str, Any]:

@@ -4,7 +4,8 @@
   never-inlined call whose value and derivatives equal the inlined expression's;
 * the MEKF's vector update is emitted once and called per sensor; the on-board IGRF is one degree and a
   loop, bit-identical to the unrolled synthesis at every degree;
-* the magnetic LQR's gain by its field polynomials and an LDL^T solve equals the Riccati formula.
+* the magnetic LQR's gain by its field polynomials and an LDL^T solve equals the Riccati formula;
+* :func:`adcs_opt.backend.branch` runs one of two callables (an ``if`` in the C, each body once).
 """
 
 from __future__ import annotations
@@ -108,3 +109,44 @@ def test_the_mekf_vector_update_is_emitted_once(orcasat_sim, tmp_path):
     assert len(orcasat_sim.flight_software.block("est").estimator.vectors) == 3
     assert text.count("/* mekf_vector_update_") == 1
     assert text.count("/* igrf_degree_step_") == 1
+
+
+def _taken(x, y):
+    return bk.sin(x) * y, x + y
+
+
+def _skipped(x, y):
+    return x, y
+
+
+def _wrong_shape(x, y):
+    return x[0:2], y
+
+
+def test_a_branch_runs_one_callable_and_its_c_holds_each_once():
+    x, y, flag = ca.SX.sym("x", 3), ca.SX.sym("y", 3), ca.SX.sym("flag")
+    a1, b1 = bk.branch("probe_branch", flag, _taken, _skipped, x, y)
+    a2, _ = bk.branch("probe_branch", flag, _taken, _skipped, y, x)  # same shapes: the same traced branch
+    f = ca.Function("branch_user", [flag, x, y], [a1, b1, a2])
+    xv, yv = np.array([0.3, -1.2, 2.0]), np.array([1.5, 0.5, -0.7])
+    for fl in (0.0, 1.0):
+        got = [np.asarray(o).ravel() for o in f(fl, xv, yv)]
+        want = [*bk.branch("probe_branch", fl, _taken, _skipped, xv, yv), bk.branch("probe_branch", fl, _taken, _skipped, yv, xv)[0]]
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)
+    np.testing.assert_array_equal(bk.branch("probe_branch", 1.0, _taken, _skipped, xv, yv)[0], np.sin(xv) * yv)
+    # Derivatives through the taken branch.
+    jac = ca.Function("branch_jacobian", [flag, x, y], [ca.jacobian(a1, x)])
+    np.testing.assert_allclose(np.asarray(jac(1.0, xv, yv)), np.diag(np.cos(xv) * yv), rtol=1e-14)
+    np.testing.assert_array_equal(np.asarray(jac(0.0, xv, yv)), np.eye(3))
+    gen = ca.CodeGenerator("branch_user.c")
+    gen.add(f)
+    text = gen.dump()
+    assert text.count("/* probe_branch_taken:") == 1 and text.count("/* probe_branch_skipped:") == 1
+    assert "sin(" not in text.split("/* branch_user:")[1]  # the caller does not inline the branch
+
+
+def test_a_branch_with_unequal_shapes_is_refused():
+    x, y, flag = ca.SX.sym("x", 3), ca.SX.sym("y", 3), ca.SX.sym("flag")
+    with pytest.raises(ValueError, match="different shapes"):
+        bk.branch("probe_bad_branch", flag, _wrong_shape, _skipped, x, y)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -134,23 +135,33 @@ def test_one_library_serves_every_duration_and_chunk(tmp_path, monkeypatch):
     assert "n_rows" in driver_source(plain, logged, loop.noise_stream.ratio)  # the row count is an argument, not a constant
 
 
-def test_quiet_tick_switch_equals_the_full_chain():
-    """Between sensor samples the chain runs its quiet variant (no measurement update in its code);
-    the switched Function gives the full chain's result on every tick, fresh or not, except the
-    on-board environment model, which is evaluated on fresh ticks and held in between."""
+def test_run_time_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
+    """Work that only fresh samples need (the on-board environment model, each measurement update, the
+    LQR gain) sits behind run-time branches; the chain equals the one that takes every branch on every
+    tick (an update with a zero validity is the identity), except the on-board environment model, which
+    is evaluated on fresh ticks and held in between. The C holds each branch once, behind an ``if``."""
+    from adcs_opt import backend as bk
     from adcs_opt.fsw.block import FswInitialConditions
     from adcs_opt.fsw.chain import columns_of
     from adcs_opt.sim.engine import environment_source
 
     sim = build_simulation(load_scenario("orcasat"))
     fsw, loop = sim.flight_software, sim.loop()
-    switched, full = fsw.function(), fsw._sx_function("full", quiet=False)
-    quiet = fsw._sx_function("quiet", quiet=True)
-    assert quiet.n_instructions() < 0.5 * full.n_instructions()  # the updates drop out of the quiet tick
+    branched = fsw.function()
+    source = ca.CodeGenerator("branches.c")
+    source.add(branched)
+    text = source.dump()
+    for name in ("onboard_environment", "magnetic_lqr_gain", "mekf_vector_measurement"):
+        assert text.count(f"/* {name}_taken:") == 1, name
+    assert "casadi_to_int(*arg[0])" in text  # the branch is an if on the flag, not a select
+    with monkeypatch.context() as m:
+        m.setattr(bk, "branch", lambda name, flag, if_true, if_false, *args: if_true(*args))
+        every = fsw._sx_function("every_branch")
+    assert branched.n_instructions() < every.n_instructions()
     state_cols = columns_of(fsw.state_signals)
     log_cols = fsw.log_columns
     # The on-board references are held between samples; the LQR's gain (a function of the held field)
-    # is computed on fresh ticks: its state equals the full chain's, which recomputes the same value.
+    # is computed on fresh ticks: its state equals the every-branch chain's, which recomputes the same value.
     held_x = np.array([c.startswith(("obc.held_sun_I", "obc.held_B_I")) for c in state_cols])
     held_log = np.array([c.startswith(("obc.sun_I", "obc.B_I")) for c in log_cols])
     rng = np.random.default_rng(0)
@@ -169,8 +180,8 @@ def test_quiet_tick_switch_equals_the_full_chain():
         due = loop.schedule.due(k)  # sensors hold their outputs between samples, as in the loop
         y = y_new if y is None else np.where(due[loop.schedule.y_owner], y_new, y)
         xs = np.where(due[loop.schedule.x_owner], xs_new, xs)
-        xa, ua, la = (np.asarray(o).ravel() for o in switched(t, x_a, y))
-        xb, ub, lb = (np.asarray(o).ravel() for o in full(t, x_b, y))
+        xa, ua, la = (np.asarray(o).ravel() for o in branched(t, x_a, y))
+        xb, ub, lb = (np.asarray(o).ravel() for o in every(t, x_b, y))
         np.testing.assert_allclose(xa[~held_x], xb[~held_x], rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(ua, ub, rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(la[~held_log], lb[~held_log], rtol=1e-14, atol=1e-15)
