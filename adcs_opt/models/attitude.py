@@ -151,9 +151,11 @@ def dcm_to_quat(A):
     return shepperd_quat(rotation_matrix_arg("dcm_to_quat", "A", A))
 
 
+@bk.shared_function("shepperd_quaternion")
 def shepperd_quat(A):
     """The branch-free kernel of :func:`dcm_to_quat`, without argument checks (for flight code, whose
-    intermediate matrices may be degenerate on invalid measurements and must not raise)."""
+    intermediate matrices may be degenerate on invalid measurements and must not raise). A shared
+    function: the flight software's TRIAD and nadir target call one body."""
     tr = A[0, 0] + A[1, 1] + A[2, 2]
     # Candidate unnormalised quaternions (M&C eq. 2.135), each exact up to scale.
     c4 = bk.vec(A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0], 1 + tr)
