@@ -246,29 +246,41 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
 
     # Accumulator: P, dP, R of degrees n-1 and n-2, B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta,
     # a/r, the degree n - 1, cos/sin m phi.
-    x = ca.MX.sym("x", 6 * M + 8 + 2 * M)
-    row = ca.MX.sym("row", table.shape[0])
+    x = ca.SX.sym("x", 6 * M + 8 + 2 * M)
+    row = ca.SX.sym("row", table.shape[0])
+    P1, dP1, R1, P2, dP2, R2 = (x[i * M : (i + 1) * M] for i in range(6))
     B_r, B_t, B_p, ar_pow, ct, st, ar, n_prev = (x[6 * M + i] for i in range(8))
+    cm, sm = x[6 * M + 8 : 7 * M + 8], x[7 * M + 8 :]
+    a1, a2, gn, hn = (row[i * M : (i + 1) * M] for i in range(4))
     k_n, n1 = row[4 * M], row[4 * M + 1]
     n_deg = n_prev + 1.0
+    mm = ca.DM(m)
+    diag = ca.if_else(mm == n_deg, 1.0, 0.0)  # elementwise on the constant orders
     first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
-    # One column per order m: P, dP, R of degrees n-1, n-2; a1, a2, g, h; cos/sin m phi; m.
-    columns = ca.vertcat(
-        ca.reshape(x[0 : 6 * M], M, 6).T,
-        ca.reshape(row[0 : 4 * M], M, 4).T,
-        ca.reshape(x[6 * M + 8 :], M, 2).T,
-        ca.DM(m).T,
-    )
-    # The orders in turn (a C loop), carrying the three sums and order m - 1's P, dP, R of degree n - 1.
-    carry0 = ca.vertcat(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ct, st, k_n, n_deg, first)
-    carries, PdPR = _order_step().mapaccum(f"igrf_orders_{N}", M, 1)(carry0, columns)
-    s_r, s_t, s_p = carries[0, M - 1], carries[1, M - 1], carries[2, M - 1]
+
+    def shift(v):  # v[m - 1] at m (zero at m = 0)
+        return ca.vertcat(0.0, v[0 : M - 1])
+
+    # a1 = a2 = 0 where m >= n, so the recursion terms vanish there without a mask (exact zeros);
+    # R at m = 0 is never used (the east sum starts at m = 1).
+    P = (a1 * ct * P1 - a2 * P2) + diag * (k_n * st * shift(P1))
+    dP = (a1 * (ct * dP1 - st * P1) - a2 * dP2) + diag * (k_n * (ct * shift(P1) + st * shift(dP1)))
+    R = (a1 * ct * R1 - a2 * R2) + diag * ca.if_else(first > 0.5, 1.0, k_n * st * shift(R1))
     ar_pow = ar_pow * ar
+    s_r = s_t = s_p = 0.0
+    for k in range(M):
+        cos_term = gn[k] * cm[k] + hn[k] * sm[k]
+        s_r = s_r + cos_term * P[k]
+        s_t = s_t + cos_term * dP[k]
+        if k >= 1:
+            s_p = s_p + mm[k] * (gn[k] * sm[k] - hn[k] * cm[k]) * R[k]
     x_next = ca.vertcat(
-        PdPR[0, :].T,
-        PdPR[1, :].T,
-        PdPR[2, :].T,
-        x[0 : 3 * M],
+        P,
+        dP,
+        R,
+        P1,
+        dP1,
+        R1,
         B_r + n1 * ar_pow * s_r,
         B_t - ar_pow * s_t,
         B_p + ar_pow * s_p,
@@ -277,7 +289,8 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
         st,
         ar,
         n_deg,
-        x[6 * M + 8 :],
+        cm,
+        sm,
     )
     degree_step = ca.Function(f"igrf_degree_step_{N}", [x, row], [x_next])
 
@@ -298,33 +311,6 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
         [x_final[6 * M], x_final[6 * M + 1], x_final[6 * M + 2]],
         {"never_inline": True},
     )
-
-
-@functools.lru_cache(maxsize=1)
-def _order_step():
-    """One order ``m`` of one degree ``n`` of the synthesis: the recursion's P, dP/dtheta, R = P / sin
-    and the order's terms of the three sums, the operations of :func:`synthesis` in their order.
-
-    ``(carry, column) -> (carry_next, [P, dP, R])`` with ``carry = [s_r, s_t, s_p, P, dP, R of order
-    m - 1 at degree n - 1, cos theta, sin theta, k_n, n, n == 1]`` and ``column = [P, dP, R at n - 1,
-    P, dP, R at n - 2, a1, a2, g_nm, h_nm, cos m phi, sin m phi, m]``. ``a1 = a2 = 0`` where ``m >= n``
-    (the recursion terms vanish there as exact zeros); the sectoral term enters where ``m == n``.
-    """
-    import casadi as ca
-
-    carry, col = ca.SX.sym("carry", 11), ca.SX.sym("column", 13)
-    s_r, s_t, s_p, P1_prev, dP1_prev, R1_prev, ct, st, k_n, n_deg, first = (carry[i] for i in range(11))
-    P1, dP1, R1, P2, dP2, R2, a1, a2, gn, hn, cm, sm, mm = (col[i] for i in range(13))
-    diag = ca.if_else(mm == n_deg, 1.0, 0.0)
-    P = (a1 * ct * P1 - a2 * P2) + diag * (k_n * st * P1_prev)
-    dP = (a1 * (ct * dP1 - st * P1) - a2 * dP2) + diag * (k_n * (ct * P1_prev + st * dP1_prev))
-    R = (a1 * ct * R1 - a2 * R2) + diag * ca.if_else(first > 0.5, 1.0, k_n * st * R1_prev)
-    cos_term = gn * cm + hn * sm
-    # R at m = 0 stays 0 (its recursion starts from zeros), so the m = 0 east term adds an exact 0.
-    nxt = ca.vertcat(
-        s_r + cos_term * P, s_t + cos_term * dP, s_p + mm * (gn * sm - hn * cm) * R, P1, dP1, R1, ct, st, k_n, n_deg, first
-    )
-    return ca.Function("igrf_order_step", [carry, col], [nxt, ca.vertcat(P, dP, R)])
 
 
 def _spherical_of_ecef(r_E):
