@@ -348,14 +348,17 @@ def branch(name: str, flag, if_true, if_false, *args):
     """``if_true(*args)`` where ``flag > 0.5``, else ``if_false(*args)``, computing only the one taken.
 
     Both callables take the same array arguments and return arrays of the same shapes (one array or a
-    tuple). On numbers: a Python branch on the scalar ``flag`` (an array ``flag`` evaluates both and
-    selects entry-wise, as :func:`where`). On CasADi symbols: a call node of one never-inlined
+    tuple). On a number ``flag`` (or a constant CasADi expression: known when the code is built) a
+    Python branch: the callable taken runs as written, inlined in symbolic code (an array ``flag``
+    evaluates both and selects entry-wise, as :func:`where`). On a symbolic ``flag``: a call node of one never-inlined
     Function wrapping a ``Switch`` over the two traced SX Functions, so the generated C holds each
     branch once and runs only the one taken (an ``if``); derivatives flow through the taken branch.
     The callables must be hashable and stable (module functions, bound methods): a branch is traced
     once per ``(name, callables, argument shapes)``.
     """
-    if not is_symbolic(flag, *args):
+    if isinstance(flag, (ca.SX, ca.DM)) and flag.numel() == 1 and flag.is_constant():
+        flag = float(ca.DM(flag))  # known when the code is built: the branch taken is inlined
+    if not is_symbolic(flag):
         f = np.asarray(flag, dtype=float)
         if f.ndim == 0:
             return if_true(*args) if float(f) > 0.5 else if_false(*args)

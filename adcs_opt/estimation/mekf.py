@@ -186,23 +186,26 @@ class MEKF(Estimator):
         for m in self.quaternions:
             v = flag(meas, m.sensor)
             q_m = get(meas, f"{m.sensor}.{m.output}", "measurement")
-            # Only a valid sample runs the update (a run-time branch in generated code).
+            # Only a valid sample runs the update (a run-time branch in generated code). The innovation
+            # variance, from this measurement's prior, stays outside the branch (pruned where unused).
             R = _hashable(m.R)
-            q, beta, p, resid, var = bk.branch(
+            P = unpack_sym(p, 6)
+            variances.append(bk.vec(*[P[i, i] + float(m.R[i, i]) for i in range(3)]))
+            q, beta, p, resid = bk.branch(
                 "mekf_quaternion_measurement", v, _StarTrackerStep(R, True), _StarTrackerStep(R, False), q, beta, p, q_m, v
             )
             innovations.append(resid)
-            variances.append(var)
 
         for m in self.vectors:
             v = flag(meas, m.sensor)
             b = get(meas, f"{m.sensor}.{m.output}", "measurement")
             r_raw = get(refs, m.reference, "reference")
-            q, beta, p, resid, var = bk.branch(
-                "mekf_vector_measurement", v, _vector_update, _vector_skip, q, beta, p, b, r_raw, m.sigma(r_raw), v
+            sigma = m.sigma(r_raw)
+            variances.append(_vector_innovation_variance(q, p, r_raw, sigma))
+            q, beta, p, resid = bk.branch(
+                "mekf_vector_measurement", v, _vector_update_state, _vector_skip, q, beta, p, b, r_raw, sigma, v
             )
             innovations.append(resid)
-            variances.append(var)
         return EstimatorUpdate(
             x_post=bk.concat(q, beta, p),
             innovation=bk.concat(*innovations),
@@ -257,15 +260,19 @@ class _StarTrackerStep:
 
     def __call__(self, q, beta, p, q_m, v):
         if self.update:
-            return _quaternion_update(q, beta, p, q_m, v, R=self.R)
-        P = unpack_sym(p, 6)
-        var = bk.vec(*[P[i, i] + float(self.R[i][i]) for i in range(3)])
-        return q / bk.norm(q), beta, p, bk.zeros(3, like=v), var
+            return _quaternion_update(q, beta, p, q_m, v, R=self.R)[0:4]
+        return q / bk.norm(q), beta, p, bk.zeros(3, like=v)
+
+
+def _vector_update_state(q, beta, p, b_meas, r_raw, sigma, v):
+    """:func:`_vector_update` without the innovation variance: the updated state and the innovation."""
+    return _vector_update(q, beta, p, b_meas, r_raw, sigma, v)[0:4]
 
 
 def _vector_skip(q, beta, p, b_meas, r_raw, sigma, v):
-    """No valid vector sample: the prior, a zero innovation, and the innovation variance."""
-    return q / bk.norm(q), beta, p, bk.zeros(3, like=v), _vector_innovation_variance(q, p, r_raw, sigma)
+    """No valid vector sample: the prior (the quaternion normalised, as a zero-correction reset leaves
+    it) and a zero innovation."""
+    return q / bk.norm(q), beta, p, bk.zeros(3, like=v)
 
 
 @bk.shared_function("mekf_quaternion_update")

@@ -119,8 +119,12 @@ class FlightSoftware:
             parts.append(x0)
         return np.concatenate(parts)
 
-    def step(self, t, x_fsw, y):
-        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick."""
+    def step(self, t, x_fsw, y, *, fresh=None):
+        """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick.
+
+        ``fresh`` fixes :attr:`FswContext.fresh` (1.0 / 0.0: the variant of the ticks with / without a
+        fresh gated sample, whose branches on it are decided when the code is built); None: from ``t``.
+        """
         bus = {}
         i = 0
         for key, n in self.measurements:
@@ -130,7 +134,7 @@ class FlightSoftware:
         for s in self.command_signals:
             bus[f"held.{s.name}"] = x_fsw[i : i + s.size]
             i += s.size
-        ctx = FswContext(t=t, dt=self.dt, bus=bus, fresh=self._fresh(t))
+        ctx = FswContext(t=t, dt=self.dt, bus=bus, fresh=self._fresh(t) if fresh is None else fresh + 0.0 * t)
         x_next, logs = [], []
         for b in self.blocks:
             xb = x_fsw[i : i + b.state_size]
@@ -160,11 +164,11 @@ class FlightSoftware:
         periods = self.gated_periods()
         return any_fresh(t, periods) if periods else 1.0 + 0.0 * t
 
-    def _sx_function(self, name: str) -> ca.Function:
+    def _sx_function(self, name: str, *, fresh: float | None = None) -> ca.Function:
         t = ca.SX.sym("t")
         x = ca.SX.sym("x_fsw", self.n_states)
         y = ca.SX.sym("y", self.n_measurements)
-        x_next, u, logs = self.step(t, x, y)
+        x_next, u, logs = self.step(t, x, y, fresh=fresh)
         f = ca.Function(
             name,
             [t, x, y],
@@ -186,13 +190,29 @@ class FlightSoftware:
         return tuple(sorted({p for b in self.blocks for p in b.gated_periods}))
 
     def function(self, name: str = "adcs_fsw") -> ca.Function:
-        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (one SX Function).
+        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``.
 
-        The work only fresh samples need (the on-board environment model, each measurement update,
-        the magnetic LQR gain) sits behind run-time branches (:func:`adcs_opt.backend.branch`): the
-        generated C holds it once and runs it only on the ticks that need it.
+        The work only fresh samples need sits behind branches (:func:`adcs_opt.backend.branch`) on
+        :attr:`FswContext.fresh` (the on-board environment model, the magnetic LQR gain, the static
+        determination) and on each sample's validity (each measurement update). Two SX variants are
+        built with ``fresh`` fixed, so that their branches on it are decided in the code: the *fresh*
+        tick, and the *quiet* tick on which no gated sample is fresh (the skipped branches only:
+        held references, gain and determination, no update). The returned MX Function switches
+        between them on the tick's freshness (a ``Switch``: only one runs). The branches left on
+        validities run at run time (each body once in the C).
         """
-        return self._sx_function(name)
+        periods = self.gated_periods()
+        if not periods:
+            return self._sx_function(name, fresh=1.0)
+        full = self._sx_function(f"{name}_fresh", fresh=1.0)
+        quiet = self._sx_function(f"{name}_quiet", fresh=0.0)
+        switch = ca.Function.conditional(f"{name}_switch", [quiet], full)
+        t = ca.MX.sym("t")
+        x = ca.MX.sym("x_fsw", self.n_states)
+        y = ca.MX.sym("y", self.n_measurements)
+        # Case 0 (quiet) when no gated sample is fresh, else the fresh tick.
+        out = switch(ca.if_else(any_fresh(t, periods) > 0.5, 1, 0), t, x, y)
+        return ca.Function(name, [t, x, y], list(out), ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
 
     def block_functions(self) -> tuple[ca.Function, ...]:
         """One Function per block, in chain order: each block callable on its own (the C export's entry points).

@@ -6,7 +6,8 @@ against the on-board ``ref.nadir_I``; seed 17.1's nadir + magnetometer architect
 :class:`DirectionSource`, the first valid one in order of preference. The second is the field from
 the magnetometer. The pair is valid when both have a fresh valid sample and the two directions are
 at least :data:`MIN_PAIR_ANGLE_RAD` apart (TRIAD's second axis is undefined for parallel vectors).
-Publishes ``det.q_BI`` and ``det.valid``; logs the same.
+Publishes ``det.q_BI`` (the last valid determination: the pair is solved only when valid, and the
+result held in between; identity before the first) and ``det.valid``; logs the same.
 """
 
 from __future__ import annotations
@@ -78,6 +79,8 @@ class StaticDetermination(FswBlock):
     name = "det"
     stage = "determination"
     logs = (Signal("q_BI", 4, "-", ("1", "2", "3", "4")), Signal("valid", 1, "-"))
+    #: the last determination, held while no valid pair comes (identity before the first)
+    states = (Signal("q_BI_held", 4, "-", ("1", "2", "3", "4")),)
 
     def __init__(self, method: str, *, sources: tuple[DirectionSource, ...], magnetometer: str, magnetometer_sigma):
         if method not in METHODS:
@@ -109,6 +112,17 @@ class StaticDetermination(FswBlock):
             v_sun = bk.fmax(v, v_sun)
         sep = bk.norm(bk.cross(b_sun, b_mag))
         valid = v_sun * v_mag * bk.where(sep >= float(np.sin(MIN_PAIR_ANGLE_RAD)), 1.0, 0.0)
+        # Only a valid pair is solved (a run-time branch in generated code); otherwise the last
+        # determination is held.
+        sig_sun = sig_sun + 0.0 * v_mag  # an array argument of the branch even with one source
+        q = bk.branch("static_determination", valid, self._solve, _held_attitude, b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, x)
+        return BlockStep(x_next=q, publish={"det.q_BI": q, "det.valid": valid}, logs={"q_BI": q, "valid": valid})
+
+    def initial_state(self, init) -> np.ndarray:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+
+    def _solve(self, b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, held):
+        """``q_BI`` of the pair by the configured method (``held``: the last determination, unused)."""
         if self.method == "triad":
             q = triad(b_sun, b_mag, r_sun, r_mag)
         else:
@@ -120,5 +134,9 @@ class StaticDetermination(FswBlock):
             b = bk.transpose(bk.hstack(b_sun, b_mag))
             r = bk.transpose(bk.hstack(r_sun, r_mag))
             q = WAHBA_SOLVERS[self.method](b, r, w)
-        q = bk.asvector(_as_quaternion(q))
-        return BlockStep(publish={"det.q_BI": q, "det.valid": valid}, logs={"q_BI": q, "valid": valid})
+        return bk.asvector(_as_quaternion(q))
+
+
+def _held_attitude(b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, held):
+    """No valid pair: the last determination."""
+    return held

@@ -95,5 +95,7 @@ class SampleFreshness(FswBlock):
             if sensor in self.held:
                 continue
             key = f"meas.{sensor}.valid"
-            out[key] = ctx.get(key, reader=self.name) * fresh(ctx.t, period)
+            # ctx.fresh is 1 whenever a gated sample is fresh: the product is the sample's freshness,
+            # and the constant 0 in the quiet tick's code (every update and solve then drops out).
+            out[key] = ctx.get(key, reader=self.name) * (ctx.fresh * fresh(ctx.t, period))
         return BlockStep(publish=out)

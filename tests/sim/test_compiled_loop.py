@@ -135,11 +135,13 @@ def test_one_library_serves_every_duration_and_chunk(tmp_path, monkeypatch):
     assert "n_rows" in driver_source(plain, logged, loop.noise_stream.ratio)  # the row count is an argument, not a constant
 
 
-def test_run_time_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
-    """Work that only fresh samples need (the on-board environment model, each measurement update, the
-    LQR gain) sits behind run-time branches; the chain equals the one that takes every branch on every
-    tick (an update with a zero validity is the identity), except the on-board environment model, which
-    is evaluated on fresh ticks and held in between. The C holds each branch once, behind an ``if``."""
+def test_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
+    """Work that only fresh samples need sits behind branches: on the tick's freshness (the on-board
+    environment model, the LQR gain: decided in each of the fresh and the quiet variant) and on each
+    sample's validity (each measurement update, the static determination: run-time branches, each
+    body once in the C behind an ``if``). The chain equals the one that takes every branch on every
+    tick (an update with a zero validity is the identity), except the on-board environment model,
+    evaluated on fresh ticks and held in between, and the determination, held while no valid pair comes."""
     from adcs_opt import backend as bk
     from adcs_opt.fsw.block import FswInitialConditions
     from adcs_opt.fsw.chain import columns_of
@@ -151,8 +153,9 @@ def test_run_time_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
     source = ca.CodeGenerator("branches.c")
     source.add(branched)
     text = source.dump()
-    for name in ("onboard_environment", "magnetic_lqr_gain", "mekf_vector_measurement"):
+    for name in ("static_determination", "mekf_vector_measurement"):
         assert text.count(f"/* {name}_taken:") == 1, name
+    assert "onboard_environment_taken" not in text  # decided in each variant
     assert "casadi_to_int(*arg[0])" in text  # the branch is an if on the flag, not a select
     with monkeypatch.context() as m:
         m.setattr(bk, "branch", lambda name, flag, if_true, if_false, *args: if_true(*args))
@@ -162,8 +165,8 @@ def test_run_time_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
     log_cols = fsw.log_columns
     # The on-board references are held between samples; the LQR's gain (a function of the held field)
     # is computed on fresh ticks: its state equals the every-branch chain's, which recomputes the same value.
-    held_x = np.array([c.startswith(("obc.held_sun_I", "obc.held_B_I")) for c in state_cols])
-    held_log = np.array([c.startswith(("obc.sun_I", "obc.B_I")) for c in log_cols])
+    held_x = np.array([c.startswith(("obc.held_sun_I", "obc.held_B_I", "det.q_BI_held")) for c in state_cols])
+    held_log = np.array([c.startswith(("obc.sun_I", "obc.B_I", "det.q_BI")) for c in log_cols])
     rng = np.random.default_rng(0)
     init = FswInitialConditions(
         r_I=sim.r0_I, v_I=sim.v0_I, q_BI=sim.plant.x0[:4], omega_BI_B=sim.plant.x0[4:7], rng=rng
@@ -185,7 +188,7 @@ def test_run_time_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
         np.testing.assert_allclose(xa[~held_x], xb[~held_x], rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(ua, ub, rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(la[~held_log], lb[~held_log], rtol=1e-14, atol=1e-15)
-        if k % 10 == 0:  # every sensor is fresh: the models are evaluated
+        if k % 10 == 0:  # every sensor is fresh: the models are evaluated, the pair solved
             np.testing.assert_array_equal(la[held_log], lb[held_log])
             last_fresh_logs = la[held_log]
         else:
