@@ -55,8 +55,8 @@ def detumbled():
     return out
 
 
-# Times to |omega| < 0.5 deg/s from 19.8 deg/s (measured with seed 1: bdot 6,183 s, bang-bang 4,042 s,
-# fast 4,869 s, omega x B 4,438 s; bounds 30 % above). Why that long: the angular momentum 2.2e-3 N m s
+# Times to |omega| < 0.5 deg/s from 19.8 deg/s (measured with seed 1: bdot 6,183 s, bang-bang 4,043 s,
+# fast 4,868 s, omega x B 4,429 s; bounds 30 % above). Why that long: the angular momentum 2.2e-3 N m s
 # is removed by at most m_max |B| ~ 0.2 A m^2 x 30 uT = 6e-6 N m, only across the field and only while
 # the torquers are on (0.9 of the time), so no law can do it in under ~400 s; the dipole commands fall
 # below saturation as the rate drops (proportional laws) and the classic law loses authority to the
@@ -150,7 +150,7 @@ def test_orcasat_detumbles_then_points_nadir_within_5_deg():
     res = make_result(sim, run(sim))
     s = res.summary.iloc[0]
     assert res.error is None, res.error
-    # Measured (seed 1): nominal from 2,587 s, mean 0.77 deg, p95 1.7 deg over nominal after 1,800 s.
+    # Measured (seed 1): nominal from 2,586 s, mean 0.61 deg, p95 1.4 deg over nominal after 1,800 s.
     assert s["nominal_from_s"] < 2 * ORBIT_S
     assert s["mean_pointing_error_deg"] < 5.0 and s["p95_pointing_error_deg"] < 10.0, s
     assert s["mean_estimation_error_deg"] < 1.0
@@ -166,7 +166,7 @@ def test_slews_reach_the_target_within_half_a_degree_and_stay(name):
     t = frame.index.to_numpy()
     assert err[0] == pytest.approx(30.0, abs=0.1)
     inside = err < 0.5
-    # The first time from which the error stays inside the band (measured: 305 s with the wheels, 60 s
+    # The first time from which the error stays inside the band (measured: 311 s with the wheels, 50 s
     # with the CMGs, whose star tracker view stays clear), at least 200 s before the end of the run.
     outside = np.flatnonzero(~inside)
     settle = t[outside[-1] + 1] if outside.size else 0.0
