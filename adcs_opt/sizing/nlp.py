@@ -21,14 +21,15 @@ power_weight * power / power_ref``) of the sized parts plus the fixed ones, subj
 * the wheel's torque at most what catalogue wheels of that momentum give (``tau_max <= a h_max^b``);
 * the bias momentum ``|f| h_max`` at least ``min_bias_momentum_Nms`` (the reference design's): the
   orbit-averaged model keeps roll and yaw stable at any bias, but the closed-loop simulation does not
-  (the ORCASat reference at half its bias, -1,500 rpm: 4.6 deg mean pointing against 0.8 deg; the RW210
-  at -3,000 rpm stores half the momentum and misses by far), so the smallest bias simulated to work is a
-  floor;
+  (the shipped ORCASat run at half its bias, -1,500 rpm: 1.5 deg mean pointing against 0.6 deg; the
+  RW210 at -3,000 rpm stores half the momentum and misses by far, 30.9 deg over its sizing campaign), so
+  the smallest bias simulated to work is a floor;
 * power: fixed loads + sensor class + wheel idle + torquer ``(P_peak / 3) sum_i E[m_i^2] / m_max^2``
   ``<= max_mean_power_W`` (when the scenario sets a budget);
 * the rated dipole at most the reference's: the averaged model predicts a smaller control error for a
-  larger rating (a more aggressive LQR), the simulation the opposite beyond the flown 0.2 A m^2 (1.1 A m^2:
-  52 deg mean pointing; 0.048 A m^2: 1.0 deg against 0.8 deg), so the model is trusted below it only;
+  larger rating (a more aggressive LQR), the simulation the opposite beyond the flown 0.2 A m^2 (every
+  design of the sizing study with the 1 A m^2 rods misses, 15-35 deg mean pointing), so the model is
+  trusted below it only;
 * every variable within the catalogue range its fit was made on, extended downwards by
   :data:`EXTRAPOLATION` (a part smaller than any catalogued one is the fit's extrapolation: stated in
   the output, where the optimum sits there).

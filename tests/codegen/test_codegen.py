@@ -3,10 +3,10 @@
 * double: the C step equals CasADi's evaluation of ``FlightSoftware.function()`` on 1,301 recorded and
   random inputs to 1e-12 of each output's scale (measured: 0, the same operations in the same order);
 * float32 (stated bound): on inputs whose time is exact in float (multiples of 0.5 s), every output
-  within 0.3 of its scale, quaternions within 1e-3, the sun reference within 2e-3 and the commands
-  within 1e-5 of their scale. The worst outputs are the MEKF's gyro-bias estimate (0.25 of its scale)
-  and the sun-sensor innovation (0.19): the on-board sun model forms the Julian date ``jd_epoch + t/86400``,
-  which float holds to 0.25 day (0.04 deg of sun direction). At a time not exact in float (k * 0.1 s)
+  within 0.03 of its scale, quaternions and the sun reference within 1e-4 and the commands within 1e-5
+  of their scale (measured: 4.7e-3, the MEKF's gyro-bias estimate; 1.0e-5, 5e-6, 1.2e-5; 3.1e-6). The
+  on-board sun model takes its time as centuries since J2000 from the epoch's (a Julian date of ~2.46e6
+  days, as it used to, held 0.25 day in float: 0.04 deg of sun). At a time not exact in float (k * 0.1 s)
   the torquer duty cycle's tick-boundary test (1e-9 s tolerance) can flip, so those ticks are left out;
 * no allocator in any object, no double routine in the float32 objects (``nm``), the Cortex-M4F
   float32 build when ``arm-none-eabi-gcc`` is installed;
@@ -69,9 +69,9 @@ def test_float32_step_within_the_stated_bound(float_build, inputs):
     names = output_names(fsw)
     err = _relative(c, p)
     worst = int(np.argmax(err.max(axis=0)))
-    assert err.max() < 0.3, (names[worst], err.max())
+    assert err.max() < 0.03, (names[worst], err.max())
     n_x = fsw.n_states
-    for name, bound in (("est.q_BI", 1e-3), ("det.q_BI", 1e-3), ("obc.sun_I", 2e-3)):
+    for name, bound in (("est.q_BI", 1e-4), ("det.q_BI", 1e-4), ("obc.sun_I", 1e-4)):
         cols = [j for j, s in enumerate(names) if s == name and j >= n_x]
         if cols:
             assert np.abs(c[:, cols] - p[:, cols]).max() < bound, name
