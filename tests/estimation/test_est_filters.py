@@ -253,3 +253,31 @@ def test_filter_configuration_errors():
     filters, x0, meas, refs = _one_step_inputs()
     with pytest.raises(EstimatorConfigError, match="fss.valid"):
         filters["mekf"].step(x0["mekf"], {k: v for k, v in meas.items() if k != "fss.valid"}, refs, 0.5)
+
+
+def test_mekf_innovation_variances_are_each_updates_own_S():
+    """The variances the update reports (computed outside its run-time branches) are the diagonals of
+    the innovation covariances that the sequential updates themselves form, each from its own prior,
+    in numpy and in CasADi."""
+    from adcs_opt.estimation import mekf as m
+
+    filters, x0, meas, refs = _one_step_inputs()
+    f = filters["mekf"]
+    up = f.update(x0["mekf"], meas, refs)
+    q, beta, p = x0["mekf"][0:4], x0["mekf"][4:7], x0["mekf"][7:28]
+    want = []
+    for qm in f.quaternions:
+        q, beta, p, _, var = m._quaternion_update(q, beta, p, meas["st.q_BI"], 1.0, R=m._hashable(qm.R))
+        want.append(var)
+    for vm in f.vectors:
+        r = refs[vm.reference]
+        b = meas[f"{vm.sensor}.{vm.output}"]
+        q, beta, p, _, var = m._vector_update(q, beta, p, b, r, vm.sigma(r), 1.0)
+        want.append(var)
+    np.testing.assert_allclose(up.innovation_variance, np.concatenate(want), rtol=1e-13)
+    np.testing.assert_allclose(up.x_post, np.concatenate([q, beta, p]), rtol=1e-13, atol=1e-18)
+    xs = ca.SX.sym("x", x0["mekf"].size)
+    ms = {k: (ca.SX.sym(k, np.size(v)) if np.size(v) > 1 else ca.SX.sym(k)) for k, v in meas.items()}
+    rs = {k: ca.SX.sym(k, 3) for k in refs}
+    F = ca.Function("var", [xs, *ms.values(), *rs.values()], [f.update(xs, ms, rs).innovation_variance])
+    np.testing.assert_allclose(np.asarray(F(x0["mekf"], *meas.values(), *refs.values())).ravel(), up.innovation_variance, rtol=1e-13)
