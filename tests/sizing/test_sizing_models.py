@@ -110,8 +110,8 @@ def test_loop_model_equations_vanish_at_scipys_solution(reference_scenario):
 
 def test_knowledge_prediction_against_the_simulated_architectures(base):
     # The filter's own covariance along nadir pointing predicts the Monte Carlo means of the ORCASat study
-    # (README: baseline 0.59 deg, magnetometer only 1.94 deg, nadir 0.07 deg): conservative, same order.
-    simulated = {"baseline": 0.59, "magnetometer_only": 1.94, "nadir_magnetometer": 0.07}
+    # (README: baseline 0.58 deg, magnetometer only 1.99 deg, nadir 0.07 deg): conservative, same order.
+    simulated = {"baseline": 0.58, "magnetometer_only": 1.99, "nadir_magnetometer": 0.07}
     for name, sim in simulated.items():
         sc = orcasat.architecture_scenario(base, orcasat.architecture(name))
         pred = knowledge_covariance(sc).mean_error_deg
