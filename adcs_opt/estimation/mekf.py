@@ -192,7 +192,15 @@ class MEKF(Estimator):
             P = unpack_sym(p, 6)
             variances.append(bk.vec(*[P[i, i] + float(m.R[i, i]) for i in range(3)]))
             q, beta, p, resid = bk.branch(
-                "mekf_quaternion_measurement", v, _StarTrackerStep(R, True), _StarTrackerStep(R, False), q, beta, p, q_m, v
+                "mekf_quaternion_measurement",
+                v,
+                _StarTrackerStep(R, True),
+                _StarTrackerStep(R, False),
+                q,
+                beta,
+                p,
+                q_m,
+                v,
             )
             innovations.append(resid)
 

@@ -186,7 +186,12 @@ class MagneticLQR(FswBlock):
         w = ctx.get("att.omega_BI_B", reader=self.name)
         n_u, n_x = self._gain_shape
         K_vec = bk.branch(
-            "magnetic_lqr_gain", ctx.fresh, self._gain_vector, _held_gain, ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name), x
+            "magnetic_lqr_gain",
+            ctx.fresh,
+            self._gain_vector,
+            _held_gain,
+            ctx.get(f"meas.{self.magnetometer}.B_B", reader=self.name),
+            x,
         )
         speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name) if self.n_wheels else 0.0 * w[0]
         u, error = _lqr_feedback(

@@ -115,7 +115,9 @@ class StaticDetermination(FswBlock):
         # Only a valid pair is solved (a run-time branch in generated code); otherwise the last
         # determination is held.
         sig_sun = sig_sun + 0.0 * v_mag  # an array argument of the branch even with one source
-        q = bk.branch("static_determination", valid, self._solve, _held_attitude, b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, x)
+        q = bk.branch(
+            "static_determination", valid, self._solve, _held_attitude, b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, x
+        )
         return BlockStep(x_next=q, publish={"det.q_BI": q, "det.valid": valid}, logs={"q_BI": q, "valid": valid})
 
     def initial_state(self, init) -> np.ndarray:

@@ -7,7 +7,8 @@ Per tick, :meth:`OnboardComputer.step`
    least ``gps_reset_interval_s`` have passed since the last reset (``bk.where``, branch-free);
 2. evaluates the on-board environment at the (reset) position: the sun direction from the
    spacecraft (low-precision sun of :func:`adcs_opt.models.environment.sun_position_eci` at
-   ``T_epoch + t / (86400 * 36525)`` Julian centuries since J2000, which float32 holds to seconds) and the IGRF field truncated to ``igrf_degree``
+   ``T_epoch + t / (86400 * 36525)`` Julian centuries since J2000, which float32 holds to seconds)
+   and the IGRF field truncated to ``igrf_degree``
    (:func:`adcs_opt.models.environment.igrf_ecef`, with the IGRF coefficients frozen at the
    epoch's decimal year, rotated to ECI by the sidereal angle ``theta(t) = theta0 + theta_dot t``,
    ``theta0`` and ``theta_dot`` from the IAU-82 GMST of :func:`adcs_opt.models.frames.gmst_rad` at the

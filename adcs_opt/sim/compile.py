@@ -219,7 +219,7 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), ext
         return out.read_bytes()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _takes_native_flags(cc: str) -> bool:
     """Whether ``cc`` compiles with :data:`NATIVE_CFLAGS` (not every compiler knows ``-march=native``)."""
     with tempfile.TemporaryDirectory() as tmp:

@@ -137,7 +137,9 @@ class NativeLoop:
     ``noise`` is the chunk's flat draw stream of ``noise_stream`` (:class:`adcs_opt.sim.noise.NoiseStream`)
     from the accumulator's tick ``acc0[0]``; the loop scatters it into each tick's noise vector."""
 
-    def __init__(self, plain: ca.Function, logged: ca.Function, noise_stream: NoiseStream, *, opt_level: str = NATIVE_CFLAGS):
+    def __init__(
+        self, plain: ca.Function, logged: ca.Function, noise_stream: NoiseStream, *, opt_level: str = NATIVE_CFLAGS
+    ):
         self.n_acc, self.n_e3s = logged.size1_in(0), logged.size1_in(1)
         self.n_noise, self.n_p, self.n_row = logged.size1_in(2), logged.size1_in(3), logged.size1_out(1)
         self.noise_stream = noise_stream

@@ -54,7 +54,9 @@ class NoiseStream:
         """The ``(noise_size, ticks)`` column-major noise of every tick (0 where not drawn)."""
         stream = np.asarray(stream, dtype=np.float64).reshape(-1)
         if stream.size != self.count(k0, ticks):
-            raise ValueError(f"NoiseStream.expand: {stream.size} draws, ticks {k0}..{k0 + ticks - 1} need {self.count(k0, ticks)}")
+            raise ValueError(
+                f"NoiseStream.expand: {stream.size} draws, ticks {k0}..{k0 + ticks - 1} need {self.count(k0, ticks)}"
+            )
         full = np.zeros((ticks, self.size))
         full[self.due(k0, ticks)] = stream  # row-major: tick after tick, entries in vector order
         return full.T

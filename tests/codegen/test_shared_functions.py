@@ -131,7 +131,10 @@ def test_a_branch_runs_one_callable_and_its_c_holds_each_once():
     xv, yv = np.array([0.3, -1.2, 2.0]), np.array([1.5, 0.5, -0.7])
     for fl in (0.0, 1.0):
         got = [np.asarray(o).ravel() for o in f(fl, xv, yv)]
-        want = [*bk.branch("probe_branch", fl, _taken, _skipped, xv, yv), bk.branch("probe_branch", fl, _taken, _skipped, yv, xv)[0]]
+        want = [
+            *bk.branch("probe_branch", fl, _taken, _skipped, xv, yv),
+            bk.branch("probe_branch", fl, _taken, _skipped, yv, xv)[0],
+        ]
         for g, w in zip(got, want):
             np.testing.assert_array_equal(g, w)
     np.testing.assert_array_equal(bk.branch("probe_branch", 1.0, _taken, _skipped, xv, yv)[0], np.sin(xv) * yv)

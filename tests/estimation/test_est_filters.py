@@ -280,4 +280,6 @@ def test_mekf_innovation_variances_are_each_updates_own_S():
     ms = {k: (ca.SX.sym(k, np.size(v)) if np.size(v) > 1 else ca.SX.sym(k)) for k, v in meas.items()}
     rs = {k: ca.SX.sym(k, 3) for k in refs}
     F = ca.Function("var", [xs, *ms.values(), *rs.values()], [f.update(xs, ms, rs).innovation_variance])
-    np.testing.assert_allclose(np.asarray(F(x0["mekf"], *meas.values(), *refs.values())).ravel(), up.innovation_variance, rtol=1e-13)
+    np.testing.assert_allclose(
+        np.asarray(F(x0["mekf"], *meas.values(), *refs.values())).ravel(), up.innovation_variance, rtol=1e-13
+    )

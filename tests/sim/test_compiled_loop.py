@@ -132,7 +132,9 @@ def test_one_library_serves_every_duration_and_chunk(tmp_path, monkeypatch):
     assert sorted(p.name for p in (tmp_path / "compiled").glob("*.so")) == entries
     loop = sim.loop()
     plain, logged = loop.tick_functions()
-    assert "n_rows" in driver_source(plain, logged, loop.noise_stream.ratio)  # the row count is an argument, not a constant
+    assert "n_rows" in driver_source(
+        plain, logged, loop.noise_stream.ratio
+    )  # the row count is an argument, not a constant
 
 
 def test_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
