@@ -193,8 +193,8 @@ class FlightSoftware:
         """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``.
 
         The work only fresh samples need sits behind branches (:func:`adcs_opt.backend.branch`) on
-        :attr:`FswContext.fresh` (the on-board environment model, the magnetic LQR gain, the static
-        determination) and on each sample's validity (each measurement update). Two SX variants are
+        :attr:`FswContext.fresh` (the on-board environment model, the magnetic LQR gain) and on each
+        sample's or pair's validity (each measurement update, the static determination). Two SX variants are
         built with ``fresh`` fixed, so that their branches on it are decided in the code: the *fresh*
         tick, and the *quiet* tick on which no gated sample is fresh (the skipped branches only:
         held references, gain and determination, no update). The returned MX Function switches

@@ -184,7 +184,7 @@ class MagneticLQR(FswBlock):
     def step(self, ctx: FswContext, x) -> BlockStep:
         q = ctx.get("att.q_BI", reader=self.name)
         w = ctx.get("att.omega_BI_B", reader=self.name)
-        n_u, n_x = self._gain_shape
+        n_u = self._gain_shape[0]
         K_vec = bk.branch(
             "magnetic_lqr_gain",
             ctx.fresh,

@@ -114,7 +114,6 @@ class StaticDetermination(FswBlock):
         valid = v_sun * v_mag * bk.where(sep >= float(np.sin(MIN_PAIR_ANGLE_RAD)), 1.0, 0.0)
         # Only a valid pair is solved (a run-time branch in generated code); otherwise the last
         # determination is held.
-        sig_sun = sig_sun + 0.0 * v_mag  # an array argument of the branch even with one source
         q = bk.branch(
             "static_determination", valid, self._solve, _held_attitude, b_sun, b_mag, r_sun, r_mag, sig_sun, r_B_I, x
         )

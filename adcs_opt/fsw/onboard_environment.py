@@ -6,8 +6,9 @@ estimation and guidance read, and logs ``obc.r_I``, ``obc.sun_I``, ``obc.B_I``, 
 
 The propagator runs every tick. The environment model (sun, truncated IGRF) is evaluated on the
 ticks that bring a fresh sensor sample, the only ones on which a measurement uses it, and held in
-the block's state in between (a run-time branch on :attr:`FswContext.fresh`): its references are at most one
-sensor period old between samples, as on an OBC that evaluates its models at the sensor rate.
+the block's state in between (a branch on :attr:`FswContext.fresh`, decided in each of the chain's
+fresh and quiet variants): its references are at most one sensor period old between samples, as
+on an OBC that evaluates its models at the sensor rate.
 """
 
 from __future__ import annotations

@@ -167,8 +167,8 @@ class OnboardComputer:
 
         ``meas`` holds ``"<gps>.r_I"``, ``"<gps>.v_I"`` and ``"<gps>.valid"`` (absent keys: no GPS).
         With ``held = (sun_I, B_I)`` the on-board environment model is evaluated only where ``fresh``
-        (a flight software that needs the references only when a sample is fresh; a run-time branch in
-        generated code), and the references are ``held`` elsewhere.
+        (a flight software that needs the references only when a sample is fresh;
+        :func:`adcs_opt.backend.branch`), and the references are ``held`` elsewhere.
         """
         r, v, since = x_obc[0:3], x_obc[3:6], x_obc[6]
         key = f"{self.gps}.valid"
