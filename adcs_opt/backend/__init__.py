@@ -30,12 +30,6 @@ def is_symbolic(*xs: Any) -> bool:
     return any(isinstance(x, _CASADI_TYPES) for x in xs)
 
 
-def is_structural_zero(x: Any) -> bool:
-    """True for a CasADi expression that is the constant zero by construction (e.g. a validity flag
-    fixed at 0 in a variant of the code): code it gates can be left out. False on numbers."""
-    return isinstance(x, (ca.SX, ca.MX)) and x.is_zero()
-
-
 def _flat(xs):
     out = []
     for x in xs:
@@ -318,17 +312,10 @@ def shared_function(name: str):
             shapes = tuple(_shape_of(a) for a in args)
             key = (shapes, tuple(sorted(constants.items())))
             if key not in traced:
-                syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
-                out = fn(*syms, **constants)
-                single = not isinstance(out, tuple)
-                outs = [ca.SX(o) for o in ((out,) if single else out)]
-                f = ca.Function(f"{name}_{len(traced)}", syms, outs, {"never_inline": True, "cse": True})
-                if f.has_free():
-                    raise ValueError(f"shared function {name!r} has free symbols: {f.get_free()}")
-                traced[key] = (f, single)
-            f, single = traced[key]
-            res = f(*[a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, float)) for a in args])
-            return res if single else tuple(res) if isinstance(res, (list, tuple)) else (res,)
+                traced[key] = _traced(
+                    f"{name}_{len(traced)}", lambda *x: fn(*x, **constants), shapes, {"never_inline": True}
+                )
+            return _call(*traced[key], args)
 
         wrapper.__name__ = fn.__name__
         wrapper.__doc__ = fn.__doc__
@@ -369,17 +356,8 @@ def branch(name: str, flag, if_true, if_false, *args):
     shapes = tuple(_shape_of(a) for a in args)
     key = (name, if_true, if_false, shapes)
     if key not in _BRANCHES:
-        syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
-        traced = []
-        for tag, fn in (("taken", if_true), ("skipped", if_false)):
-            out = fn(*syms)
-            single = not isinstance(out, tuple)
-            outs = [ca.densify(ca.SX(o)) for o in ((out,) if single else out)]
-            g = ca.Function(f"{name}_{tag}", syms, outs, {"cse": True})
-            if g.has_free():
-                raise ValueError(f"branch {name!r} ({tag}) has free symbols: {g.get_free()}")
-            traced.append((g, single))
-        (g_true, single), (g_false, single_false) = traced
+        g_true, single = _traced(f"{name}_taken", if_true, shapes, dense=True)
+        g_false, single_false = _traced(f"{name}_skipped", if_false, shapes, dense=True)
         if single != single_false or [g_true.sparsity_out(i) for i in range(g_true.n_out())] != [
             g_false.sparsity_out(i) for i in range(g_false.n_out())
         ]:
@@ -395,7 +373,25 @@ def branch(name: str, flag, if_true, if_false, *args):
             _BRANCHES.pop(next(iter(_BRANCHES)))
         _BRANCHES[key] = (wrapper, single)
     wrapper, single = _BRANCHES[key]
-    res = wrapper(flag, *[a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, float)) for a in args])
+    return _call(wrapper, single, (flag, *args))
+
+
+def _traced(name: str, fn, shapes, opts: dict | None = None, *, dense: bool = False):
+    """``(Function, single)``: ``fn`` traced on SX symbols of ``shapes`` (CSE on); ``single`` when it
+    returns one array rather than a tuple. ``dense``: outputs densified (a Switch's cases must agree)."""
+    syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
+    out = fn(*syms)
+    single = not isinstance(out, tuple)
+    outs = [ca.SX(o) for o in ((out,) if single else out)]
+    f = ca.Function(name, syms, [ca.densify(o) for o in outs] if dense else outs, {"cse": True, **(opts or {})})
+    if f.has_free():
+        raise ValueError(f"{name!r} has free symbols: {f.get_free()}")
+    return f, single
+
+
+def _call(f: ca.Function, single: bool, args):
+    """``f`` on ``args`` (numbers as constants): one array, or a tuple for a tuple-returning trace."""
+    res = f(*[a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, float)) for a in args])
     return res if single else tuple(res) if isinstance(res, (list, tuple)) else (res,)
 
 
