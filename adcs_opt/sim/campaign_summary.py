@@ -98,18 +98,23 @@ def plot_distributions(frame, path: str | Path) -> Path | None:
         ax.set_ylabel("runs", fontsize=9)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=False)
         ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(varying) :]:
         ax.axis("off")
     failed = len(frame) - len(ok)
     title = f"Monte Carlo: {len(ok)} completed runs" + (f", {failed} failed (not shown)" if failed else "")
-    fig.suptitle(f"{title}   (solid black: mean, dashed red: 95th percentile)", fontsize=11)
     if constant:
         shown = ", ".join(f"{c} = {ok[c].iloc[0]:.4g}" for c in constant)
         fig.text(0.5, 0.01, f"constant over the runs: {shown}", ha="center", fontsize=8, wrap=True)
-    fig.tight_layout(rect=(0, 0.035, 1, 0.97))
+    # Fixed margins in inches (two-line titles, short tick labels): tight_layout's text measurement
+    # would take longer than the whole figure on a campaign of many metrics.
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=0.55 / width, right=1 - 0.2 / width, bottom=0.7 / height, top=1 - 0.95 / height, wspace=0.28, hspace=0.38
+    )
+    fig.suptitle(f"{title}   (solid black: mean, dashed red: 95th percentile)", fontsize=11, y=1 - 0.3 / height)
     out = Path(path)
     fig.savefig(out, dpi=110)
     plt.close(fig)
