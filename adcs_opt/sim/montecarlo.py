@@ -6,7 +6,7 @@ Run ``i`` of a campaign draws its dispersed values (the scenario's ``[montecarlo
 adding or removing one dispersion does not change the draws of the others. The dispersed values are
 applied to the validated scenario (``dataclasses.replace`` on its frozen configs) and the run goes
 through the public simulation API only: :func:`adcs_opt.sim.setup.build_simulation`,
-:func:`adcs_opt.sim.engine.run`, :func:`adcs_opt.sim.results.make_result`.
+:func:`adcs_opt.sim.engine.run`, :func:`adcs_opt.sim.results.summary_of` (the summary row alone).
 
 A run is one row: ``run``, ``seed`` (its noise seed, ``simulation.seed``), one column per dispersed
 value, every field of the run's summary, ``error`` (None for a completed run) and the timing columns
@@ -152,7 +152,7 @@ def _with_turn_on_bias_of(cfg, nominal_cfg):
 def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
     """Run ``index`` of the campaign over ``scenario``: its row (never raises for a failing run)."""
     from adcs_opt.sim.engine import run
-    from adcs_opt.sim.results import make_result
+    from adcs_opt.sim.results import summary_of
 
     t0 = time.perf_counter()
     draw = draw_run(scenario, index)
@@ -163,10 +163,11 @@ def run_one(scenario: Scenario, index: int) -> dict[str, Any]:
         row.update(values)
         sim = simulation_for(run_scenario, nominal=scenario)
         raw = run(sim)
-        result = make_result(sim, raw)
-        row.update({k: _plain(v) for k, v in result.summary.iloc[0].items()})
-        if result.error is not None or not row.get("completed", False):
-            error = result.error or "the run did not complete"
+        summary = summary_of(sim, raw).iloc[0]
+        row.update({k: _plain(v) for k, v in summary.items()})
+        error = raw.error or summary["incomplete_reason"]
+        if error is not None or not row.get("completed", False):
+            error = error or "the run did not complete"
     except Exception as exc:  # noqa: BLE001 -- a failing run is recorded as a row; the campaign goes on
         error = f"{type(exc).__name__}: {exc}"
     row["completed"] = error is None

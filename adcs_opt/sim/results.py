@@ -181,6 +181,17 @@ def summarise_parquet(sim: Simulation, raw: RawResult, path: str | Path) -> pd.D
     return summarise_chunks(sim, raw, chunks, columns, n_rows=pf.metadata.num_rows)
 
 
+def summary_of(sim: Simulation, raw: RawResult) -> pd.DataFrame:
+    """:func:`summarise` of a run held in memory from its :func:`summary_columns` alone: the row of
+    :func:`make_result` without building the full frame (a campaign keeps only the summary)."""
+    columns = list(raw.columns)
+    wanted = summary_columns(columns)
+    index = [columns.index(c) for c in wanted]
+    frame = pd.DataFrame(np.asarray(raw.rows)[:, index], columns=wanted)
+    frame.index = pd.Index(raw.t_s, name=TIME_INDEX)
+    return summarise(sim, raw, frame)
+
+
 def make_result(sim: Simulation, raw: RawResult) -> SimulationResult:
     """Frame and summary of a run; ``error`` is the engine's, or the summary's reason for an invalid run."""
     frame = to_frame(sim, raw)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from adcs_opt.sim.results import summarise, summarise_chunks, summarise_parquet
+from adcs_opt.sim.results import summarise, summarise_chunks, summarise_parquet, summary_of
 from adcs_opt.sim.streaming_stats import Moments, exact_percentiles
 
 
@@ -75,3 +75,14 @@ def test_chunked_and_streamed_summaries_equal_the_in_memory_one(orcasat_run, tmp
     frame.to_parquet(path, row_group_size=500)
     streamed = summarise_parquet(sim, raw, path).iloc[0].to_dict()
     _same(whole, streamed)
+
+
+def test_summary_from_the_summary_columns_alone_equals_the_whole_frames(orcasat_run):
+    """The campaign's row (:func:`summary_of`: no full frame) is the summary of the whole frame, exactly."""
+    sim, raw, frame = orcasat_run
+    whole = summarise(sim, raw, frame).iloc[0].to_dict()
+    alone = summary_of(sim, raw).iloc[0].to_dict()
+    assert set(alone) == set(whole)
+    for k, v in whole.items():
+        w = alone[k]
+        assert (isinstance(v, float) and math.isnan(v) and math.isnan(w)) or v == w, k
