@@ -137,13 +137,13 @@ def main() -> None:
             accs.append(acc)
             noises.append(stream.draw(rng, 0, ticks))
 
-        def one_at_a_time():
+        def one_at_a_time(accs=accs, noises=noises, K=K):
             return [
                 single.from_knots(accs[b], knots, g0, per_knot, env.step_s, noises[b], sim.plant.p0, rows, log_every)
                 for b in range(K)
             ]
 
-        def in_lockstep():
+        def in_lockstep(accs=accs, noises=noises, K=K):
             acc0, acc_out = np.concatenate(accs), np.empty(K * n_acc)
             out = np.empty(K * rows * n_row)
             status = lockstep.loop_lockstep(
