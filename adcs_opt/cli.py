@@ -104,7 +104,12 @@ def _montecarlo_parser(sub) -> None:
         "--duration", type=float, metavar="S", help="simulated time of each run [s] (default: the scenario's)"
     )
     mc.add_argument(
-        "--workers", type=int, default=None, metavar="W", help="worker processes (default: one per core; 1: serial)"
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="1: serial; W > 1: a LocalCluster of W worker processes (default: measured, in-process until the "
+        "remaining runs would repay a cluster of one worker per core)",
     )
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing dask cluster")
     mc.add_argument(

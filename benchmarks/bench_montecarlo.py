@@ -3,8 +3,9 @@
 The shipped ORCASat scenario (one orbit by default) with the dispersion table of the README's
 "Monte Carlo campaigns" section appended (initial rates and attitude, inertia, gyro turn-on bias,
 per-run noise seeds; with ``--magnetometer-bias`` also the magnetometer bias, which makes every run
-compile its own closed loop), run as a campaign twice: in-process (``workers=1``) and on a
-``distributed.LocalCluster`` of ``--workers`` single-threaded processes. Prints, side by side, the
+compile its own closed loop), run as a campaign three times: in-process (``workers=1``), on a
+``distributed.LocalCluster`` of ``--workers`` single-threaded processes, and with the default execution
+(chosen by measurement: :func:`adcs_opt.sim.montecarlo.cluster_pays`). Prints, side by side, the
 aggregate real-time factor of each (total simulated time over the campaign's wall time, cluster
 start-up included), their ratio, the split of a run's wall time between the engine and the rest
 (build, summary), the peak resident memory of the campaign (the process tree: this process and its
@@ -22,8 +23,11 @@ import tempfile
 import threading
 from pathlib import Path
 
+import numpy as np
 import psutil
 
+from adcs_opt.conventions import MU_EARTH_M3_S2
+from adcs_opt.models.orbit import orbital_period
 from adcs_opt.scenario import load_scenario, scenario_text
 from adcs_opt.sim import montecarlo as mc
 from adcs_opt.sim.engine import run
@@ -102,11 +106,16 @@ def main() -> None:
         table = DISPERSIONS + (MAGNETOMETER_BIAS if args.magnetometer_bias else "")
         path.write_text(scenario_text("orcasat") + table, encoding="utf-8")
         scenario = load_scenario(path)
+        if args.duration is None:  # one Keplerian orbit of the initial state (vis-viva)
+            first = build_simulation(scenario)
+            r, v = np.linalg.norm(first.r0_I), np.linalg.norm(first.v0_I)
+            args.duration = float(round(orbital_period(1.0 / (2.0 / r - v * v / MU_EARTH_M3_S2))))
         # Compile (or load from the cache) the nominal closed loop outside both timings: one nominal run.
         nominal = build_simulation(mc.with_duration(scenario, args.duration))
         run(nominal)
         results = {}
-        for label, workers in (("serial", 1), (f"LocalCluster({args.workers})", args.workers)):
+        executions = (("serial", 1), (f"LocalCluster({args.workers})", args.workers), ("default (measured)", None))
+        for label, workers in executions:
             with PeakRSS() as mem:
                 res = mc.run_campaign(
                     scenario,
@@ -128,7 +137,8 @@ def main() -> None:
             f"{label:<18} {s['campaign_wall_time_s']:9.1f} {s['aggregate_real_time_factor']:13.0f}x "
             f"{s['failed']:7d} {mem.peak_tree / 1e6:19.0f}"
         )
-    (serial, _), (cluster, _) = results.values()
+    (serial, _), (cluster, _), (default, _) = results.values()
+    print(f"default execution chose: {default.summary['mode']}")
     ratio = cluster.summary["aggregate_real_time_factor"] / serial.summary["aggregate_real_time_factor"]
     print(f"ratio LocalCluster / serial: {ratio:.2f}")
     f = serial.frame
@@ -144,8 +154,8 @@ def main() -> None:
         f"load average at the end {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
     )
     drop = [c for c in f if mc.is_timing_column(c)]
-    same = serial.frame.drop(columns=drop).equals(cluster.frame.drop(columns=drop))
-    print(f"identical rows serial vs LocalCluster: {same}")
+    same = all(serial.frame.drop(columns=drop).equals(r.frame.drop(columns=drop)) for r in (cluster, default))
+    print(f"identical rows serial vs LocalCluster vs default: {same}")
     cs = cluster.summary
     print(f"dask task overhead {cs['task_overhead_s'] * 1e3:.1f} ms; runs per task used: {cs['batch_sizes']}")
     m = serial.summary["metrics"].get("mean_estimation_error_deg")

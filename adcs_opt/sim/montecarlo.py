@@ -19,8 +19,11 @@ runs only the indices that have no file yet, so nothing is lost or repeated. The
 writes ``DIR/summary.json`` (run counts, the aggregate real-time factor, mean / standard deviation /
 95th percentile of every numeric metric) and ``DIR/distributions.png``.
 
-Execution: in-process for one worker; otherwise a ``distributed.LocalCluster`` of worker processes
-with one thread each, or an existing cluster by scheduler address. The native code of a run is
+Execution: in-process for one worker; a ``distributed.LocalCluster`` of W worker processes with one
+thread each for W > 1; an existing cluster by scheduler address; by default (``workers=None``) the
+choice is made by measurement (:func:`cluster_pays`): the runs start in-process and move to a
+LocalCluster of one worker per core only once the measured run time says the remaining runs would take
+long enough for the cluster's start-up to pay. The native code of a run is
 compiled once and cached on disk (``$ADCS_OPT_CACHE``, keyed by a hash of the Function), so runs that
 share the compiled structure only load it: dispersions of the initial rates, attitude, inertia (a
 plant parameter), gyro turn-on bias (a sensor state) and noise seed all do. On a cluster the first
@@ -201,6 +204,45 @@ def _execute_serial(scenario: Scenario, indices: Iterable[int], on_row: Callable
         on_row(run_one(scenario, i))
 
 
+#: Start-up of a LocalCluster before its first row [s]: two worker processes started, the package
+#: imported in each, each worker's first build and a pilot run (measured 4.7 s on the project's 2-core
+#: machine, 2026-12-15; :mod:`benchmarks.bench_montecarlo`).
+CLUSTER_STARTUP_S = 5.0
+#: Runs measured in-process before the choice: the first may compile the shared loop, the second shows
+#: the cost of a run.
+RUNS_BEFORE_CHOICE = 2
+
+
+def cluster_pays(runs_left: int, run_time_s: float, workers: int, *, startup_s: float | None = None) -> bool:
+    """Whether a LocalCluster of ``workers`` should take over ``runs_left`` runs of ``run_time_s`` each
+    (``startup_s``: its start-up, default :data:`CLUSTER_STARTUP_S`).
+
+    Even with perfect scaling the cluster saves ``runs_left * run_time_s * (1 - 1 / workers)``; it is
+    started only when that saving is twice its start-up, because cores that share a machine rarely
+    scale perfectly (two loops at once on the project's 2-core machine: 1.4x the throughput of one).
+    """
+    startup_s = CLUSTER_STARTUP_S if startup_s is None else startup_s
+    if workers < 2 or runs_left < 1:
+        return False
+    return runs_left * run_time_s * (1.0 - 1.0 / workers) > 2.0 * startup_s
+
+
+def _execute_serial_while_cheaper(
+    scenario: Scenario, todo: list[int], on_row: Callable[[dict], None], workers: int
+) -> list[int]:
+    """Run ``todo`` in-process until :func:`cluster_pays` for the rest (judged on the latest run's wall
+    time after :data:`RUNS_BEFORE_CHOICE` runs); the runs left for the cluster."""
+    queue = list(todo)
+    done = 0
+    while queue:
+        row = run_one(scenario, queue.pop(0))
+        on_row(row)
+        done += 1
+        if done >= RUNS_BEFORE_CHOICE and cluster_pays(len(queue), row.get("run_wall_time_s", 0.0), workers):
+            return queue
+    return queue
+
+
 def _noop(i: int) -> int:
     return i
 
@@ -353,7 +395,8 @@ def run_campaign(
     runs : number of runs of the campaign.
     out_dir : folder of ``runs.parquet/``, ``campaign.json``, ``summary.json``, ``distributions.png``.
     workers : 1: serial, in this process; W > 1: a LocalCluster of W single-threaded worker
-        processes (default: the number of cores). Ignored with ``scheduler``.
+        processes; None (default): chosen by measurement, in-process until :func:`cluster_pays` for the
+        remaining runs, then a LocalCluster of one worker per core. Ignored with ``scheduler``.
     scheduler : address of an existing dask scheduler (its workers must share ``out_dir``'s cache
         and have adcs_opt installed); rows are written by this process.
     resume : continue the campaign in ``out_dir``; without it a folder holding runs is refused.
@@ -365,6 +408,7 @@ def run_campaign(
     """
     if not isinstance(runs, int) or isinstance(runs, bool) or not 1 <= runs <= 10**7:
         raise ScenarioError("--runs", runs, "must be a whole number of runs between 1 and 10^7")
+    auto = workers is None and scheduler is None
     workers = default_workers() if workers is None else workers
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 1024:
         raise ScenarioError("--workers", workers, "must be a whole number between 1 and 1024 (1: serial)")
@@ -396,7 +440,7 @@ def run_campaign(
         stale.unlink()  # a temporary file of a killed session: its run has no row and runs again
     session = len(sessions)
     sessions.append(time.time())
-    mode = "scheduler" if scheduler else ("serial" if workers == 1 else "local_cluster")
+    mode = "scheduler" if scheduler else ("serial" if workers == 1 or auto else "local_cluster")
     write_json(
         campaign_path,
         {
@@ -427,6 +471,9 @@ def run_campaign(
     interrupted = False
     cluster = client = tuner = None
     try:
+        if todo and auto:
+            todo = _execute_serial_while_cheaper(scenario, todo, on_row, workers)
+            mode = "serial" if not todo else "serial, then local_cluster"
         if todo:
             if mode == "serial":
                 _execute_serial(scenario, todo, on_row)
@@ -460,7 +507,8 @@ def run_campaign(
             "scenario": scenario.name,
             "requested_runs": runs,
             "mode": mode,
-            "workers": None if mode == "scheduler" else workers,
+            "workers": None if mode == "scheduler" else (1 if mode == "serial" else workers),
+            "workers_chosen_by": "measurement" if auto else "caller",
             "task_overhead_s": tuner.task_overhead_s if tuner is not None else None,
             "batch_sizes": sorted(set(tuner.sizes)) if tuner is not None else None,
             "interrupted": interrupted,

@@ -338,6 +338,30 @@ def test_serial_and_local_cluster_give_identical_rows(scenario, tmp_path):
     assert (tmp_path / "serial" / mc.PLOT_FILE).stat().st_size > 10_000
 
 
+def test_cluster_pays_only_when_the_remaining_runs_repay_twice_its_start_up():
+    # 32 one-orbit ORCASat runs (0.15 s each) stay serial; 100 three-orbit runs (0.4 s) go to 2 workers.
+    assert not mc.cluster_pays(30, 0.15, 2, startup_s=5.0)
+    assert not mc.cluster_pays(30, 0.4, 2, startup_s=5.0)  # 6 s saved at best, against 2 x 5 s
+    assert mc.cluster_pays(98, 0.4, 2, startup_s=5.0)  # 19.6 s saved at best
+    assert mc.cluster_pays(30, 4.0, 2, startup_s=5.0)  # runs that compile their own loop
+    assert not mc.cluster_pays(10**6, 10.0, 1) and not mc.cluster_pays(0, 10.0, 8)
+
+
+def test_default_workers_are_chosen_by_measurement(scenario, tmp_path, monkeypatch):
+    serial = mc.run_campaign(scenario, 5, tmp_path / "serial", workers=1)
+    short = mc.run_campaign(scenario, 3, tmp_path / "short")  # cheap runs: the cluster would not pay
+    assert short.summary["mode"] == "serial" and short.summary["workers_chosen_by"] == "measurement"
+    assert serial.summary["workers_chosen_by"] == "caller"
+    # A cluster that starts for free pays at once: two runs measured in-process, the rest on 2 workers.
+    monkeypatch.setattr(mc, "CLUSTER_STARTUP_S", 0.0)
+    monkeypatch.setattr(mc, "default_workers", lambda: 2)
+    moved = mc.run_campaign(scenario, 5, tmp_path / "moved")
+    assert moved.summary["mode"] == "serial, then local_cluster" and moved.summary["workers"] == 2
+    assert moved.summary["batch_sizes"] == [1]  # three runs went to the cluster, one per task
+    assert list(moved.frame.sort_values("run")["session"]) == [0] * 5
+    pd.testing.assert_frame_equal(_identity(serial.frame), _identity(moved.frame), check_exact=True)
+
+
 def test_existing_cluster_by_scheduler_address(scenario, tmp_path):
     import logging
 
