@@ -110,9 +110,12 @@ def main() -> None:
             first = build_simulation(scenario)
             r, v = np.linalg.norm(first.r0_I), np.linalg.norm(first.v0_I)
             args.duration = float(round(orbital_period(1.0 / (2.0 / r - v * v / MU_EARTH_M3_S2))))
-        # Compile (or load from the cache) the nominal closed loop outside both timings: one nominal run.
+        # Outside every timing, so that the three start equal: the nominal closed loop compiled (or loaded
+        # from the cache) by one nominal run, and a two-run campaign in this process (the imports of the
+        # row writer and the summary, the shared build that later campaigns of this process reuse).
         nominal = build_simulation(mc.with_duration(scenario, args.duration))
         run(nominal)
+        mc.run_campaign(scenario, 2, Path(tmp) / "warm-up", workers=1, duration_s=args.duration)
         results = {}
         executions = (("serial", 1), (f"LocalCluster({args.workers})", args.workers), ("default (measured)", None))
         for label, workers in executions:
