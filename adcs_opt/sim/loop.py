@@ -25,6 +25,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from adcs_opt import backend as bk
 from adcs_opt.fsw.chain import FlightSoftware, columns_of
 from adcs_opt.fsw.sensing import SensorLayout
 from adcs_opt.models.context import ENV_FIELDS, ENV_SIZE, ENV_SLICES
@@ -48,6 +49,16 @@ def logged_env_columns() -> list[str]:
 
 
 LOGGED_ENV_INDEX = np.concatenate([np.arange(ENV_SIZE)[ENV_SLICES[name]] for name in LOGGED_ENV_FIELDS])
+
+
+def due_flag(k, ratio: float):
+    """1 on the ticks ``k`` that are multiples of ``ratio`` (whole numbers), else 0 (CasADi or numpy).
+
+    ``k - r floor(k / r) == 0``: exact for whole ``k`` below ``2^52 / r`` (an integer quotient is
+    exact, any other is at least ``1 / r`` from the next integer), and unlike ``fmod`` no libm call
+    in the native loop.
+    """
+    return k - ratio * bk.floor(k / ratio) == 0
 
 
 class ClosedLoop:
@@ -165,8 +176,9 @@ class ClosedLoop:
         if self.layouts:
             # Each sensor is sampled only on the ticks it is due (a Switch); otherwise it holds.
             ys, xss = [], []
+            due_every = {r: due_flag(k, r) for r in map(float, set(self.schedule.ratio))}  # one per ratio
             for i, (lay, f) in enumerate(zip(self.layouts, self.single_sensors)):
-                due = ca.fmod(k, float(self.schedule.ratio[i])) == 0
+                due = due_every[float(self.schedule.ratio[i])]
                 held = ca.vertcat(xs[lay.x], y_held[lay.y])
                 new = f(t, x, env0, p, xs[lay.x], noise_s[lay.noise])
                 out = ca.if_else(due, new, held, True) if self.schedule.ratio[i] > 1 else new

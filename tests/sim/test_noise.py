@@ -42,3 +42,16 @@ def test_bad_ratios_and_sizes_are_rejected():
         NoiseStream([1, 0])
     with pytest.raises(ValueError, match="need 2"):
         NoiseStream([1, 2]).expand(np.zeros(3), 0, 1)
+
+
+def test_due_flag_is_exact_for_whole_ticks_far_beyond_any_run():
+    """The loop's sampling flag (floor instead of fmod) equals ``k % r == 0`` for whole ``k``, also
+    where ``k / r`` is inexact: every multiple and its neighbours, up to 2^50 ticks."""
+    from adcs_opt.sim.loop import due_flag
+
+    rng = np.random.default_rng(3)
+    for r in (1, 2, 3, 7, 10, 20, 50, 600):
+        m = rng.integers(0, 2**50 // r, size=2000)
+        k = np.concatenate([m * r, m * r + 1, m * r - 1, np.arange(0, 5 * r)])
+        k = k[k >= 0]
+        np.testing.assert_array_equal(due_flag(k.astype(float), float(r)), k % r == 0)
