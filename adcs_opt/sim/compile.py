@@ -44,10 +44,14 @@ STALE_TEMP_S = 3600.0
 #: the CPU, so a cache shared between machines never hands one a library it cannot run);
 #: ``-ffp-contract=off``: no fused multiply-adds, so the native code rounds exactly as CasADi's VM and
 #: numpy do (GCC fuses by default in GNU C when the target has FMA); ``-fno-math-errno``: ``sqrt``
-#: inlined without its errno branch (same results).
-NATIVE_CFLAGS = "-O3 -march=native -ffp-contract=off -fno-math-errno"
+#: inlined without its errno branch (same results); ``-fvisibility=hidden`` with
+#: ``GCC_HASCLASSVISIBILITY`` (which makes CasADi's ``CASADI_SYMBOL_EXPORT`` the default visibility):
+#: only the entry points are exported, so the generated helpers (``casadi_sq``, ``casadi_fmax``,
+#: ``casadi_copy`` ...) are called directly and inlined instead of through the PLT, as a shared
+#: library must call an exported function (the same rows; the ORCASat loop 1.6 -> 1.2 us per tick).
+NATIVE_CFLAGS = "-O3 -march=native -ffp-contract=off -fno-math-errno -fvisibility=hidden -DGCC_HASCLASSVISIBILITY"
 #: The same without ``-march=native``, for compilers that do not take it.
-PORTABLE_CFLAGS = "-O3 -ffp-contract=off -fno-math-errno"
+PORTABLE_CFLAGS = "-O3 -ffp-contract=off -fno-math-errno -fvisibility=hidden -DGCC_HASCLASSVISIBILITY"
 
 
 class CompilationError(RuntimeError):

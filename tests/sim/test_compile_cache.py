@@ -174,6 +174,26 @@ def test_native_flags_round_as_the_vm_does():
         assert got == want
 
 
+@pytest.mark.skipif(cc.compiler() is None, reason="no C compiler")
+def test_only_entry_points_are_exported_and_helpers_are_direct_calls():
+    """-fvisibility=hidden: CasADi's helpers (casadi_sq, casadi_fmax ...) are not in the dynamic symbol
+    table, so they are called directly (inlined) instead of through the PLT; the entry points are, and the
+    library still equals the VM bit for bit."""
+    import ctypes
+
+    x = ca.SX.sym("x", 2)
+    f = ca.Function(f"visibility_probe_{uuid.uuid4().hex[:6]}", [x], [ca.fmax(x[0], x[1]) ** 2 + ca.fmin(x[0], 0.5)])
+    so = cc._shared_library(f, cc.NATIVE_CFLAGS)
+    lib = ctypes.CDLL(str(so))
+    for entry in (f.name(), f"{f.name()}_work", f"{f.name()}_sparsity_in", f"{f.name()}_n_in"):
+        assert hasattr(lib, entry), entry
+    for helper in ("sq", "fmax", "fmin"):
+        assert not hasattr(lib, f"{so.stem}_{helper}"), helper
+    native = cc.NativeFunction(f)
+    for v in np.random.default_rng(5).uniform(-2.0, 2.0, (100, 2)):
+        assert float(np.ravel(native(v))[0]) == float(f(v))
+
+
 def test_a_compiler_without_march_native_gets_the_portable_flags(tmp_path, monkeypatch):
     if cc.compiler() is None:
         pytest.skip("no C compiler")
