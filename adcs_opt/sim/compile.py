@@ -206,9 +206,8 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), ext
         for f in extra:
             gen.add(f)
         gen.generate(tmp + os.sep)
-        if extra_source:
-            with open(Path(tmp) / cname, "a", encoding="utf-8") as fh:
-                fh.write(extra_source)
+        path = Path(tmp) / cname
+        path.write_text(inline_min_max(path.read_text(encoding="utf-8")) + extra_source, encoding="utf-8")
         out = Path(tmp) / "out.so"
         cmd = [cc, *shlex.split(opt_level), "-fPIC", "-shared", str(Path(tmp) / cname), "-o", str(out), "-lm"]
         try:
@@ -221,6 +220,23 @@ def _compile(fn: ca.Function, cc: str, opt_level: str, cname: str, extra=(), ext
             first = detail.splitlines()[0][:300] if detail else "no message"
             raise CompilationError(f"the C compiler {cc} failed (exit status {proc.returncode}: {first})")
         return out.read_bytes()
+
+
+#: CasADi's ``casadi_fmax`` / ``casadi_fmin`` call libm's ``fmax`` / ``fmin``, which compilers do not
+#: inline (C99's NaN rule). Written out instead, as CasADi's virtual machine evaluates them: the other
+#: operand when one is NaN, else the larger (smaller), the *first* operand when both are equal (libm
+#: returns the second on x86-64, so ``fmax(0.0, -0.0)`` differed from the VM in its sign).
+_INLINE_MIN_MAX = {
+    "return fmax(x, y);": "return (x >= y || y != y) ? x : y;",
+    "return fmin(x, y);": "return (x <= y || y != y) ? x : y;",
+}
+
+
+def inline_min_max(src: str) -> str:
+    """Generated C with the bodies of ``casadi_fmax`` / ``casadi_fmin`` inlinable (no libm call)."""
+    for call, expression in _INLINE_MIN_MAX.items():
+        src = src.replace(call, expression)
+    return src
 
 
 @functools.cache

@@ -194,6 +194,29 @@ def test_only_entry_points_are_exported_and_helpers_are_direct_calls():
         assert float(np.ravel(native(v))[0]) == float(f(v))
 
 
+@pytest.mark.skipif(cc.compiler() is None, reason="no C compiler")
+def test_inlined_fmax_and_fmin_equal_libm_for_nan_and_signed_zeros():
+    """casadi_fmax / casadi_fmin written out (no libm call) return what CasADi's VM returns, bit for bit:
+    NaN operands, zeros of both signs (libm's fmax(0.0, -0.0) is -0.0 on x86-64, the VM's 0.0), equal
+    and ordinary values."""
+    x = ca.SX.sym("x", 2)
+    f = ca.Function(f"minmax_probe_{uuid.uuid4().hex[:6]}", [x], [ca.fmax(x[0], x[1]), ca.fmin(x[0], x[1])])
+    assert "fmax(x, y)" not in cc.inline_min_max(cc_source(f))
+    native = cc.NativeFunction(f)
+    special = [np.nan, 0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, 2.5]
+    for a in special:
+        for b in special:
+            got = [np.float64(np.ravel(o)[0]) for o in native([a, b])]
+            want = [np.float64(o) for o in f([a, b])]
+            assert [g.tobytes() for g in got] == [w.tobytes() for w in want], (a, b)
+
+
+def cc_source(f) -> str:
+    gen = ca.CodeGenerator("probe.c", {"with_header": False})
+    gen.add(f)
+    return gen.dump()
+
+
 def test_a_compiler_without_march_native_gets_the_portable_flags(tmp_path, monkeypatch):
     if cc.compiler() is None:
         pytest.skip("no C compiler")
