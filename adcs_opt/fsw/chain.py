@@ -164,15 +164,17 @@ class FlightSoftware:
         periods = self.gated_periods()
         return any_fresh(t, periods) if periods else 1.0 + 0.0 * t
 
-    def _sx_function(self, name: str, *, fresh: float | None = None) -> ca.Function:
+    def _sx_function(self, name: str, *, fresh: float | None = None, logs: bool = True) -> ca.Function:
         t = ca.SX.sym("t")
         x = ca.SX.sym("x_fsw", self.n_states)
         y = ca.SX.sym("y", self.n_measurements)
-        x_next, u, logs = self.step(t, x, y, fresh=fresh)
+        x_next, u, log_values = self.step(t, x, y, fresh=fresh)
+        # Without logs the output is empty: the logs' own operations are not generated at all.
+        log_values = ca.SX(log_values) if logs else ca.SX(0, 1)
         f = ca.Function(
             name,
             [t, x, y],
-            [ca.SX(x_next), ca.SX(u), ca.SX(logs)],
+            [ca.SX(x_next), ca.SX(u), log_values],
             ["t", "x_fsw", "y"],
             ["x_fsw_next", "u", "logs"],
             {"cse": True},  # merges repeated subexpressions of the blocks: same values, fewer operations
@@ -180,7 +182,7 @@ class FlightSoftware:
         if f.has_free():
             raise FlightSoftwareError(f"flight software has free symbols: {f.get_free()}")
         sizes = (f.size1_out(0), f.size1_out(1), f.size1_out(2))
-        expect = (self.n_states, self.n_commands, _size(self.log_signals))
+        expect = (self.n_states, self.n_commands, _size(self.log_signals) if logs else 0)
         if sizes != expect:
             raise FlightSoftwareError(f"flight-software output sizes {sizes} differ from the declared layout {expect}")
         return f
@@ -189,8 +191,9 @@ class FlightSoftware:
         """Sample periods whose freshness gates the measurement updates (from the sensing block)."""
         return tuple(sorted({p for b in self.blocks for p in b.gated_periods}))
 
-    def function(self, name: str = "adcs_fsw") -> ca.Function:
-        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)``.
+    def function(self, name: str = "adcs_fsw", *, logs: bool = True) -> ca.Function:
+        """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (``logs=False``: an empty
+        ``logs``, for the ticks that log nothing; the same states and commands).
 
         The work only fresh samples need sits behind branches (:func:`adcs_opt.backend.branch`) on
         :attr:`FswContext.fresh` (the on-board environment model, the magnetic LQR gain) and on each
@@ -203,9 +206,9 @@ class FlightSoftware:
         """
         periods = self.gated_periods()
         if not periods:
-            return self._sx_function(name, fresh=1.0)
-        full = self._sx_function(f"{name}_fresh", fresh=1.0)
-        quiet = self._sx_function(f"{name}_quiet", fresh=0.0)
+            return self._sx_function(name, fresh=1.0, logs=logs)
+        full = self._sx_function(f"{name}_fresh", fresh=1.0, logs=logs)
+        quiet = self._sx_function(f"{name}_quiet", fresh=0.0, logs=logs)
         switch = ca.Function.conditional(f"{name}_switch", [quiet], full)
         t = ca.MX.sym("t")
         x = ca.MX.sym("x_fsw", self.n_states)

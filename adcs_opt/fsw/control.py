@@ -194,10 +194,11 @@ class MagneticLQR(FswBlock):
             x,
         )
         speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name) if self.n_wheels else 0.0 * w[0]
-        u, error = _lqr_feedback(
+        q_RI = ctx.get("target.q_RI", reader=self.name)
+        u = _lqr_feedback(
             q,
             w,
-            ctx.get("target.q_RI", reader=self.name),
+            q_RI,
             ctx.get("target.omega_RI_R", reader=self.name),
             speed,
             K_vec,
@@ -214,6 +215,8 @@ class MagneticLQR(FswBlock):
         pub = {"ctrl.m_B.lqr": bk.matmul(self.coil_axes_B, m_cmd)}
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
+        # The error angle outside the shared feedback: ticks that log nothing do not compute it.
+        error = error_angle(quaternion_error(q, q_RI))
         return BlockStep(x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error})
 
 
@@ -224,7 +227,7 @@ def _held_gain(B_B, held):
 
 @bk.shared_function("magnetic_lqr_feedback")
 def _lqr_feedback(q_BI, omega_BI_B, q_RI, omega_RI_R, speed, K_vec, *, n_u, J_rotor, G_B, h_wheel0):
-    """``u = -K x`` with ``x = [theta, omega_e, h_w - h_w0]`` (:class:`MagneticLQR`) and the error angle.
+    """``u = -K x`` with ``x = [theta, omega_e, h_w - h_w0]`` (:class:`MagneticLQR`).
 
     ``K_vec`` is the gain column-major; ``G_B`` (rows of the 3 x N spin-axis matrix) and ``h_wheel0``
     are empty without wheels.
@@ -239,4 +242,4 @@ def _lqr_feedback(q_BI, omega_BI_B, q_RI, omega_RI_R, speed, K_vec, *, n_u, J_ro
     x_err = bk.concat(*parts)
     n_x = 6 + (len(h_wheel0) if G_B else 0)
     K = bk.mat([[K_vec[j * n_u + i] for j in range(n_x)] for i in range(n_u)])
-    return -bk.matmul(K, x_err), error_angle(q_e)
+    return -bk.matmul(K, x_err)

@@ -119,6 +119,10 @@ class ClosedLoop:
             single_sensor_function(lay, nx_plant=self.nx, np_plant=self.np, state_slices=slices) for lay in self.layouts
         )
         self.fsw_function = flight_software.function() if flight_software is not None else None
+        # The ticks that log nothing run the chain without its logs (their operations not generated).
+        self.fsw_step_function = (
+            flight_software.function("adcs_fsw_step", logs=False) if flight_software is not None else None
+        )
         log_signals = flight_software.log_signals if flight_software is not None else ()
         self.truth_signals = truth_signals({s.name for s in log_signals})
         self.truth = (
@@ -189,7 +193,8 @@ class ClosedLoop:
             y = ca.vertcat(*ys)
             xs_next = ca.vertcat(*xss) if xss else xs
         if self.fsw_function is not None:
-            x_fsw_next, u_cmd, logs = self.fsw_function(t, x_fsw, y)
+            fsw = self.fsw_function if logged else self.fsw_step_function
+            x_fsw_next, u_cmd, logs = fsw(t, x_fsw, y)
         else:
             x_fsw_next, u_cmd, logs = x_fsw, ca.MX.zeros(self.n_cmd), ca.MX(0, 1)
         u = self._plant_input(u_cmd, noise_p)

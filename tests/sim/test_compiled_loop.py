@@ -143,7 +143,8 @@ def test_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
     sample's validity (each measurement update, the static determination: run-time branches, each
     body once in the C behind an ``if``). The chain equals the one that takes every branch on every
     tick (an update with a zero validity is the identity), except the on-board environment model,
-    evaluated on fresh ticks and held in between, and the determination, held while no valid pair comes."""
+    evaluated on fresh ticks and held in between, and the determination, held while no valid pair comes.
+    The chain without its logs (the loop's ticks that log nothing) steps exactly as the chain with them."""
     from adcs_opt import backend as bk
     from adcs_opt.fsw.block import FswInitialConditions
     from adcs_opt.fsw.chain import columns_of
@@ -152,6 +153,8 @@ def test_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
     sim = build_simulation(load_scenario("orcasat"))
     fsw, loop = sim.flight_software, sim.loop()
     branched = fsw.function()
+    silent = fsw.function("adcs_fsw_silent", logs=False)  # the loop's ticks that log nothing
+    assert silent.size1_out(2) == 0
     source = ca.CodeGenerator("branches.c")
     source.add(branched)
     text = source.dump()
@@ -187,6 +190,9 @@ def test_branches_equal_the_chain_that_runs_every_branch(monkeypatch):
         xs = np.where(due[loop.schedule.x_owner], xs_new, xs)
         xa, ua, la = (np.asarray(o).ravel() for o in branched(t, x_a, y))
         xb, ub, lb = (np.asarray(o).ravel() for o in every(t, x_b, y))
+        xs_, us_, _ = (np.asarray(o).ravel() for o in silent(t, x_a, y))
+        np.testing.assert_array_equal(xs_, xa)  # without its logs the chain steps exactly as with them
+        np.testing.assert_array_equal(us_, ua)
         np.testing.assert_allclose(xa[~held_x], xb[~held_x], rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(ua, ub, rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(la[~held_log], lb[~held_log], rtol=1e-14, atol=1e-15)
