@@ -9,8 +9,6 @@
 * the raw entry ``<f>`` becomes ``static <f>_casadi``, called by the thin wrappers of
   :mod:`adcs_opt.codegen.emit`; the helpers (``casadi_sq``, ``casadi_fmax`` ...) become ``static``;
 * parameters a generated function does not read are cast to ``void`` (``-Wall -Wextra -Werror``);
-* ``casadi_fmax`` / ``casadi_fmin`` written out (:func:`adcs_opt.sim.compile.inline_min_max`: no libm
-  call, CasADi's VM values, as in the simulator's libraries);
 * the null-pointer tests on every input read and output write (``arg[1] ? arg[1][4] : 0``,
   ``if (res[0] != 0) res[0][3] = a``) are dropped where the wrappers pass every pointer (a size
   lever: they are one compare and branch per access);
@@ -29,7 +27,6 @@ import tempfile
 import casadi as ca
 
 from adcs_opt.errors import AdcsOptError
-from adcs_opt.sim.compile import inline_min_max
 
 
 class CodegenError(AdcsOptError):
@@ -111,7 +108,6 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
     for table in re.findall(r"^static const casadi_(?:int|real) (casadi_\w+)\[", src, flags=re.M):
         if len(re.findall(rf"\b{table}\b", src)) <= 2:  # its #define and its definition
             src = re.sub(rf"^static const casadi_(?:int|real) {table}\[[^;]*;\n", "", src, flags=re.M)
-    src = inline_min_max(src)  # no libm fmax / fmin call, the VM's values
     if float32:
         src = float32_source(src)
     return src

@@ -194,11 +194,10 @@ class MagneticLQR(FswBlock):
             x,
         )
         speed = ctx.get(f"meas.{self.tachometer}.speed", reader=self.name) if self.n_wheels else 0.0 * w[0]
-        q_RI = ctx.get("target.q_RI", reader=self.name)
-        u = _lqr_feedback(
+        u, q_e = _lqr_feedback(
             q,
             w,
-            q_RI,
+            ctx.get("target.q_RI", reader=self.name),
             ctx.get("target.omega_RI_R", reader=self.name),
             speed,
             K_vec,
@@ -215,8 +214,8 @@ class MagneticLQR(FswBlock):
         pub = {"ctrl.m_B.lqr": bk.matmul(self.coil_axes_B, m_cmd)}
         if self.n_wheels:
             pub["ctrl.tau_w"] = tau_w
-        # The error angle outside the shared feedback: ticks that log nothing do not compute it.
-        error = error_angle(quaternion_error(q, q_RI))
+        # The error angle (a log) outside the shared feedback: ticks that log nothing do not compute it.
+        error = error_angle(q_e)
         return BlockStep(x_next=K_vec, publish=pub, logs={"m_cmd": m_cmd, "tau_w": tau_w, "pointing_error": error})
 
 
@@ -227,7 +226,8 @@ def _held_gain(B_B, held):
 
 @bk.shared_function("magnetic_lqr_feedback")
 def _lqr_feedback(q_BI, omega_BI_B, q_RI, omega_RI_R, speed, K_vec, *, n_u, J_rotor, G_B, h_wheel0):
-    """``u = -K x`` with ``x = [theta, omega_e, h_w - h_w0]`` (:class:`MagneticLQR`).
+    """``u = -K x`` with ``x = [theta, omega_e, h_w - h_w0]`` (:class:`MagneticLQR`), and the error
+    quaternion ``q_e``.
 
     ``K_vec`` is the gain column-major; ``G_B`` (rows of the 3 x N spin-axis matrix) and ``h_wheel0``
     are empty without wheels.
@@ -242,4 +242,4 @@ def _lqr_feedback(q_BI, omega_BI_B, q_RI, omega_RI_R, speed, K_vec, *, n_u, J_ro
     x_err = bk.concat(*parts)
     n_x = 6 + (len(h_wheel0) if G_B else 0)
     K = bk.mat([[K_vec[j * n_u + i] for j in range(n_x)] for i in range(n_u)])
-    return -bk.matmul(K, x_err)
+    return -bk.matmul(K, x_err), q_e
