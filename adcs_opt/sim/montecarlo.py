@@ -26,8 +26,10 @@ LocalCluster of one worker per core only once the measured run time says the rem
 long enough for the cluster's start-up to pay. The native code of a run is
 compiled once and cached on disk (``$ADCS_OPT_CACHE``, keyed by a hash of the Function), so runs that
 share the compiled structure only load it: dispersions of the initial rates, attitude, inertia (a
-plant parameter), gyro turn-on bias (a sensor state) and noise seed all do. On a cluster the first
-run is a pilot, alone, so that the workers do not all compile the same code at once. A magnetometer-bias
+plant parameter), gyro turn-on bias (a sensor state) and noise seed all do. The first run of a
+LocalCluster campaign is a pilot run in this process, so that the workers do not all compile the same
+code at once, and on Linux the workers, forked from this process, start with its build
+(:func:`start_local_cluster`); on an existing cluster the pilot is the first task, alone. A magnetometer-bias
 dispersion changes constants inside the compiled closed loop, so each such run compiles its own (with
 the compiled ORCASat loop: 3.5-4 s per run, against 0.5 s for one orbit once compiled). A run is
 built afresh (``build_simulation``, about 0.015 s for ORCASat): the public API has no way to change the
@@ -204,24 +206,22 @@ def _execute_serial(scenario: Scenario, indices: Iterable[int], on_row: Callable
         on_row(run_one(scenario, i))
 
 
-#: Start-up of a LocalCluster before its first row [s]: two worker processes started, the package
-#: imported in each, each worker's first build and a pilot run (measured 4.7 s on the project's 2-core
-#: machine, 2026-12-15; :mod:`benchmarks.bench_montecarlo`).
-CLUSTER_STARTUP_S = 5.0
-#: Runs measured in-process before the choice: the first may compile the shared loop, the second shows
-#: the cost of a run.
-RUNS_BEFORE_CHOICE = 2
+#: Start-up of a LocalCluster before its first rows [s], by :func:`worker_start_method`: forked workers
+#: that inherit this process's builds, or spawned ones that import the package and build again
+#: (measured 0.15 s and ~4 s for two workers on the project's 2-core machine, 2026-12-15;
+#: :mod:`benchmarks.bench_montecarlo`), with a margin.
+CLUSTER_STARTUP_S = {"fork": 0.5, "spawn": 5.0}
 
 
 def cluster_pays(runs_left: int, run_time_s: float, workers: int, *, startup_s: float | None = None) -> bool:
     """Whether a LocalCluster of ``workers`` should take over ``runs_left`` runs of ``run_time_s`` each
-    (``startup_s``: its start-up, default :data:`CLUSTER_STARTUP_S`).
+    (``startup_s``: its start-up, default :data:`CLUSTER_STARTUP_S` of this platform's start method).
 
     Even with perfect scaling the cluster saves ``runs_left * run_time_s * (1 - 1 / workers)``; it is
     started only when that saving is twice its start-up, because cores that share a machine rarely
-    scale perfectly (two loops at once on the project's 2-core machine: 1.4x the throughput of one).
+    scale perfectly.
     """
-    startup_s = CLUSTER_STARTUP_S if startup_s is None else startup_s
+    startup_s = CLUSTER_STARTUP_S[worker_start_method()] if startup_s is None else startup_s
     if workers < 2 or runs_left < 1:
         return False
     return runs_left * run_time_s * (1.0 - 1.0 / workers) > 2.0 * startup_s
@@ -230,15 +230,18 @@ def cluster_pays(runs_left: int, run_time_s: float, workers: int, *, startup_s: 
 def _execute_serial_while_cheaper(
     scenario: Scenario, todo: list[int], on_row: Callable[[dict], None], workers: int
 ) -> list[int]:
-    """Run ``todo`` in-process until :func:`cluster_pays` for the rest (judged on the latest run's wall
-    time after :data:`RUNS_BEFORE_CHOICE` runs); the runs left for the cluster."""
+    """Run ``todo`` in-process until :func:`cluster_pays` for the rest; the runs left for the cluster.
+
+    A run's cost is judged on the latest run: the first by its loop's wall time alone (its wall time
+    holds the one-time build and compile), the later ones by their whole wall time."""
     queue = list(todo)
-    done = 0
+    first = True
     while queue:
         row = run_one(scenario, queue.pop(0))
         on_row(row)
-        done += 1
-        if done >= RUNS_BEFORE_CHOICE and cluster_pays(len(queue), row.get("run_wall_time_s", 0.0), workers):
+        cost = row.get("wall_time_s" if first else "run_wall_time_s")
+        first = False
+        if cost is not None and cluster_pays(len(queue), float(cost), workers):
             return queue
     return queue
 
@@ -247,7 +250,7 @@ def _noop(i: int) -> int:
     return i
 
 
-def measure_task_overhead(client, n_tasks: int = 40) -> float:
+def measure_task_overhead(client, n_tasks: int = 12) -> float:
     """Round-trip cost of one dask task on ``client``'s cluster [s] (no-op tasks, all workers busy)."""
     from distributed import wait
 
@@ -290,11 +293,18 @@ class BatchTuner:
 
 
 def _execute_dask(
-    scenario: Scenario, todo: list[int], client, on_row: Callable[[dict], None], tuner: BatchTuner
+    scenario: Scenario,
+    todo: list[int],
+    client,
+    on_row: Callable[[dict], None],
+    tuner: BatchTuner,
+    *,
+    pilot: bool = True,
 ) -> None:
-    """Feed the runs to the cluster: a pilot run alone, then at most two tasks per worker in flight
-    (a killed campaign loses only those), each task a batch sized by ``tuner``; rows are handed to
-    ``on_row`` as their task finishes."""
+    """Feed the runs to the cluster: with ``pilot`` a pilot run alone (it compiles or loads the shared
+    native code before the other runs start), then at most two tasks per worker in flight (a killed
+    campaign loses only those), each task a batch sized by ``tuner``; rows are handed to ``on_row`` as
+    their task finishes."""
     from distributed import as_completed
 
     handle = client.scatter(scenario, broadcast=True)
@@ -310,7 +320,9 @@ def _execute_dask(
         in_flight[fut.key] = batch
         pending.add(fut)
 
-    submit()  # the pilot: it compiles (or loads) the shared native code before the other runs start
+    submit()
+    while not pilot and queue and len(in_flight) < 2 * tuner.n_workers:
+        submit()
     for fut in pending:
         batch = in_flight.pop(fut.key)
         try:
@@ -352,16 +364,29 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def worker_start_method() -> str:
+    """How a LocalCluster's worker processes start: ``fork`` on Linux, else ``spawn``."""
+    return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
 def start_local_cluster(workers: int):
     """``(cluster, client)``: a ``distributed.LocalCluster`` of ``workers`` single-threaded worker
-    processes (no dashboard, quiet logs) and its client (:func:`close_quietly` ends both)."""
+    processes (no dashboard, quiet logs) and its client (:func:`close_quietly` ends both).
+
+    On Linux the workers are forked from this process (:func:`worker_start_method`): they start with
+    its imports, the simulations it built (:func:`simulation_for`'s cache) and the libraries it loaded,
+    in ~0.15 s, where spawned workers import the package and build their simulation again (~3 s
+    before their first row on the project's machine). A worker the nanny restarts is spawned.
+    """
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-    )
+    with dask.config.set({"distributed.worker.multiprocessing-method": worker_start_method()}):
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        )
     return cluster, Client(cluster)
 
 
@@ -474,6 +499,11 @@ def run_campaign(
         if todo and auto:
             todo = _execute_serial_while_cheaper(scenario, todo, on_row, workers)
             mode = "serial" if not todo else "serial, then local_cluster"
+        elif todo and mode == "local_cluster":
+            # The pilot runs here: it compiles (or loads) the shared native code once, and forked
+            # workers start with its build.
+            _execute_serial(scenario, todo[:1], on_row)
+            todo = todo[1:]
         if todo:
             if mode == "serial":
                 _execute_serial(scenario, todo, on_row)
@@ -491,7 +521,7 @@ def run_campaign(
                     cluster, client = start_local_cluster(workers)
                 n_workers = max(1, len(client.scheduler_info()["workers"]))
                 tuner = BatchTuner(measure_task_overhead(client), n_workers, fixed=batch_size)
-                _execute_dask(scenario, todo, client, on_row, tuner)
+                _execute_dask(scenario, todo, client, on_row, tuner, pilot=mode == "scheduler")
     except KeyboardInterrupt:
         interrupted = True
     finally:

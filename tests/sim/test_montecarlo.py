@@ -352,12 +352,12 @@ def test_default_workers_are_chosen_by_measurement(scenario, tmp_path, monkeypat
     short = mc.run_campaign(scenario, 3, tmp_path / "short")  # cheap runs: the cluster would not pay
     assert short.summary["mode"] == "serial" and short.summary["workers_chosen_by"] == "measurement"
     assert serial.summary["workers_chosen_by"] == "caller"
-    # A cluster that starts for free pays at once: two runs measured in-process, the rest on 2 workers.
-    monkeypatch.setattr(mc, "CLUSTER_STARTUP_S", 0.0)
+    # A cluster that starts for free pays at once: one run measured in-process, the rest on 2 workers.
+    monkeypatch.setattr(mc, "CLUSTER_STARTUP_S", {"fork": 0.0, "spawn": 0.0})
     monkeypatch.setattr(mc, "default_workers", lambda: 2)
     moved = mc.run_campaign(scenario, 5, tmp_path / "moved")
     assert moved.summary["mode"] == "serial, then local_cluster" and moved.summary["workers"] == 2
-    assert moved.summary["batch_sizes"] == [1]  # three runs went to the cluster, one per task
+    assert moved.summary["batch_sizes"] == [1]  # four runs went to the cluster, one per task
     assert list(moved.frame.sort_values("run")["session"]) == [0] * 5
     pd.testing.assert_frame_equal(_identity(serial.frame), _identity(moved.frame), check_exact=True)
 
@@ -480,10 +480,12 @@ def test_a_killed_worker_loses_no_run(scenario_file, tmp_path):
         while len(mc.completed_indices(out)) < 2:
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.05)
+        # Worker processes: forked from the campaign (Linux: its command line) or spawned (spawn_main).
         workers = [
             p
             for p in psutil.Process(proc.pid).children(recursive=True)
-            if "spawn_main" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())
+            if ("spawn_main" in " ".join(p.cmdline()) or "montecarlo" in p.cmdline())
+            and "resource_tracker" not in " ".join(p.cmdline())
         ]
         assert workers, "no dask worker process found"
         workers[0].kill()  # SIGKILL one worker mid-campaign: its nanny restarts it, dask reruns its task
