@@ -6,8 +6,9 @@ per-run noise seeds; with ``--magnetometer-bias`` also the magnetometer bias, wh
 compile its own closed loop), run as a campaign three times: in-process (``workers=1``), on a
 ``distributed.LocalCluster`` of ``--workers`` single-threaded processes, and with the default execution
 (chosen by measurement: :func:`adcs_opt.sim.montecarlo.cluster_pays`). Prints, side by side, the
-aggregate real-time factor of each (total simulated time over the campaign's wall time, cluster
-start-up included), their ratio, the split of a run's wall time between the engine and the rest
+aggregate real-time factor of each (total simulated time over the campaign's wall time: from its
+start, cluster start-up included, to its last finished run), the time to the summary (shut-down
+included), their ratio, the split of a run's wall time between the engine and the rest
 (build, summary), the peak resident memory of the campaign (the process tree: this process and its
 dask workers, sampled every 0.1 s), and checks that both executions give identical rows.
 
@@ -111,11 +112,13 @@ def main() -> None:
             r, v = np.linalg.norm(first.r0_I), np.linalg.norm(first.v0_I)
             args.duration = float(round(orbital_period(1.0 / (2.0 / r - v * v / MU_EARTH_M3_S2))))
         # Outside every timing, so that the three start equal: the nominal closed loop compiled (or loaded
-        # from the cache) by one nominal run, and a two-run campaign in this process (the imports of the
-        # row writer and the summary, the shared build that later campaigns of this process reuse).
+        # from the cache) by one nominal run, and a short campaign in this process and one on a cluster
+        # (the imports of the row writer, the summary and dask, the shared build that later campaigns of
+        # this process reuse).
         nominal = build_simulation(mc.with_duration(scenario, args.duration))
         run(nominal)
         mc.run_campaign(scenario, 2, Path(tmp) / "warm-up", workers=1, duration_s=args.duration)
+        mc.run_campaign(scenario, 3, Path(tmp) / "warm-up-cluster", workers=args.workers, duration_s=args.duration)
         results = {}
         executions = (("serial", 1), (f"LocalCluster({args.workers})", args.workers), ("default (measured)", None))
         for label, workers in executions:
@@ -133,11 +136,15 @@ def main() -> None:
     dur = next(iter(results.values()))[0].frame["simulated_s"].iloc[0]
     extra = " + magnetometer bias" if args.magnetometer_bias else ""
     print(f"Monte Carlo, ORCASat + dispersions{extra}: {args.runs} runs of {dur:.0f} s, {args.workers} workers")
-    print(f"{'execution':<18} {'wall [s]':>9} {'aggregate RTF':>14} {'failed':>7} {'peak RSS tree [MB]':>19}")
+    print(
+        f"{'execution':<18} {'wall [s]':>9} {'aggregate RTF':>14} {'to summary [s]':>15} {'failed':>7} "
+        f"{'peak RSS tree [MB]':>19}"
+    )
     for label, (res, mem) in results.items():
         s = res.summary
         print(
-            f"{label:<18} {s['campaign_wall_time_s']:9.1f} {s['aggregate_real_time_factor']:13.0f}x "
+            f"{label:<18} {s['campaign_wall_time_s']:9.2f} {s['aggregate_real_time_factor']:13.0f}x "
+            f"{s['last_session_to_summary_s']:15.2f} "
             f"{s['failed']:7d} {mem.peak_tree / 1e6:19.0f}"
         )
     (serial, _), (cluster, _), (default, _) = results.values()

@@ -30,19 +30,20 @@ def summarise_campaign(frame, *, sessions: list[float], now_unix_s: float, extra
 
     The aggregate real-time factor is the simulated time of every run over the campaign's wall time:
     the sum over sessions (a run of the command, resumed ones included) of the time from the
-    session's start to its last finished run (to ``now_unix_s`` for the last session).
+    session's start (before any cluster starts) to its last finished run, as a run's real-time factor
+    is its loop's; the shut-down, the summary and the plot after the last row are not in it (a last
+    session that finished no run counts to ``now_unix_s``).
     """
     n = len(frame)
     completed = frame["completed"].fillna(False).astype(bool) if n else frame.get("completed")
     n_ok = int(completed.sum()) if n else 0
     wall = 0.0
     for k, start in enumerate(sessions):
-        if k == len(sessions) - 1:
+        ends = frame.loc[frame["session"] == k, "finished_unix_s"] if n and "session" in frame else ()
+        if len(ends):
+            wall += max(0.0, float(ends.max()) - start)
+        elif k == len(sessions) - 1:
             wall += max(0.0, now_unix_s - start)
-        elif n and "session" in frame:
-            ends = frame.loc[frame["session"] == k, "finished_unix_s"]
-            if len(ends):
-                wall += max(0.0, float(ends.max()) - start)
     simulated = float(np.nansum(frame["simulated_s"].to_numpy(float))) if n and "simulated_s" in frame else 0.0
     ok = frame[completed] if n else frame
     summary = {
@@ -52,6 +53,8 @@ def summarise_campaign(frame, *, sessions: list[float], now_unix_s: float, extra
         "aggregate_real_time_factor": simulated / wall if wall > 0 else None,
         "simulated_s": simulated,
         "campaign_wall_time_s": wall,
+        # The last session up to this summary, shut-down included (what the command took so far).
+        "last_session_to_summary_s": max(0.0, now_unix_s - sessions[-1]) if sessions else None,
         "sessions": len(sessions),
         **(extra or {}),
         "metrics": {c: _stats(ok[c].to_numpy(float)) for c in metric_columns(frame)} if n else {},

@@ -506,3 +506,26 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path):
         assert main(["montecarlo", "orcasat", *argv, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and word in err[0]
+
+
+def test_campaign_wall_time_runs_from_each_session_start_to_its_last_row():
+    """The aggregate real-time factor's wall time: each session from its start to its last finished
+    row (shut-down and summary after it excluded, reported apart); a last session without rows counts
+    to the summary."""
+    from adcs_opt.sim.campaign_summary import summarise_campaign
+
+    frame = pd.DataFrame(
+        {
+            "run": [0, 1, 2],
+            "completed": [True, True, True],
+            "simulated_s": [100.0, 100.0, 100.0],
+            "session": [0, 0, 1],
+            "finished_unix_s": [1002.0, 1004.0, 2003.0],
+            "error": [None, None, None],
+        }
+    )
+    s = summarise_campaign(frame, sessions=[1000.0, 2000.0], now_unix_s=2010.0)
+    assert s["campaign_wall_time_s"] == 4.0 + 3.0 and s["aggregate_real_time_factor"] == 300.0 / 7.0
+    assert s["last_session_to_summary_s"] == 10.0
+    idle = summarise_campaign(frame, sessions=[1000.0, 2000.0, 3000.0], now_unix_s=3005.0)
+    assert idle["campaign_wall_time_s"] == 4.0 + 3.0 + 5.0
