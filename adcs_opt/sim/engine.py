@@ -230,13 +230,13 @@ def run(
 
     def emit(r0: int, block: np.ndarray) -> None:
         nonlocal output_time
-        block = np.asarray(block, dtype=float)  # every chunk's rows are a fresh array (masked in place)
+        block = np.asarray(block, dtype=float)  # a fresh array, or its slice of `out` (masked in place)
         _mask_absent_estimates(block, columns)
         if on_rows is not None:
             t_out = time.perf_counter()
             on_rows((r0 + np.arange(block.shape[0])) * row_period, block)
             output_time += time.perf_counter() - t_out
-        if keep_rows:
+        if keep_rows and not np.may_share_memory(block, out):  # the native loop wrote it in place
             out[r0 : r0 + block.shape[0]] = block
 
     bar = _progress_bar(n_ticks, progress)
@@ -262,10 +262,12 @@ def run(
             if knots is not None:
                 # The native loop interpolates the knots itself (the same doubles as the numpy grid).
                 _check_environment(knots[0], t_grid)
+                # Kept rows are written by the native loop into their place in the run's array.
+                dest = out[r0 : r0 + rows_now] if keep_rows else None
                 acc_next, rows = chunk_fn.from_knots(
-                    acc, *knots, env_source.step_s, noise, sim.plant.p0, rows_now, log_every
+                    acc, *knots, env_source.step_s, noise, sim.plant.p0, rows_now, log_every, out=dest
                 )
-                rows = rows.T  # a fresh (rows, columns) array
+                rows = rows.T  # (rows, columns)
             elif one_step:
                 # The grid in (N, ENV_SIZE) rows, read in place as overlapping windows.
                 env = environment_rows(env_source, t_grid)

@@ -105,10 +105,28 @@ _BUILT: dict[str, Any] = {}
 _BUILT_MAX = 4
 
 
+#: ``repr`` of the frozen configuration objects the runs of a campaign share (the nominal's orbit,
+#: spacecraft and sections are the same objects in every run), by identity; each entry holds its object.
+_REPRS: dict[int, tuple[Any, str]] = {}
+
+
+def _config_repr(obj: Any) -> str:
+    hit = _REPRS.get(id(obj))
+    if hit is not None and hit[0] is obj:
+        return hit[1]
+    if len(_REPRS) >= 256:
+        _REPRS.clear()
+    text = repr(obj)
+    _REPRS[id(obj)] = (obj, text)
+    return text
+
+
 def _structure_key(scenario: Scenario) -> str:
     """Everything a built simulation depends on except ``[initial_state]`` and the seed."""
     sim_cfg = dataclasses.replace(scenario.simulation, seed=0)
-    return repr((scenario.name, scenario.orbit, sim_cfg, scenario.spacecraft, scenario.sections))
+    sections = [f"{name}={_config_repr(cfg)}" for name, cfg in scenario.sections.items()]
+    parts = [scenario.name, _config_repr(scenario.orbit), repr(sim_cfg), _config_repr(scenario.spacecraft), *sections]
+    return "\n".join(parts)
 
 
 def simulation_for(scenario: Scenario, *, nominal: Scenario | None = None):

@@ -170,10 +170,13 @@ class NativeLoop:
             raise ValueError(f"NativeLoop: e3s has {e3s.size} values, needs {e3s_need}")
         return self._run(acc0, (e3s, int(e3s_stride), None, 0, 1, 1.0), noise, p, rows, log_every)
 
-    def from_knots(self, acc0, knots, g0: int, half_steps_per_knot: int, knot_step_s: float, noise, p, rows, log_every):
+    def from_knots(
+        self, acc0, knots, g0: int, half_steps_per_knot: int, knot_step_s: float, noise, p, rows, log_every, *, out=None
+    ):
         """As a call, one RK4 step per tick, the environment interpolated in the native loop from
         ``knots`` (``(K, ENV_SIZE)`` rows, position and velocity in their own fields; tick ``k``'s stages at
-        half steps ``g0 + 2 k .. + 2``, a knot every ``half_steps_per_knot`` half steps)."""
+        half steps ``g0 + 2 k .. + 2``, a knot every ``half_steps_per_knot`` half steps). ``out``: a
+        C-contiguous ``(rows, n_row)`` array the rows are written into (returned transposed), else a new one."""
         if self.n_e3s != 3 * ENV_SIZE:
             raise ValueError("NativeLoop.from_knots: the loop takes more than one RK4 step per tick")
         knots = np.ascontiguousarray(knots, dtype=np.float64)
@@ -182,9 +185,9 @@ class NativeLoop:
         if knots.ndim != 2 or knots.shape[1] != ENV_SIZE or knots.shape[0] <= last:
             raise ValueError(f"NativeLoop.from_knots: knots of shape {knots.shape}, needs ({last + 1}+, {ENV_SIZE})")
         environment = (None, 0, knots, int(g0), int(half_steps_per_knot), float(knot_step_s))
-        return self._run(acc0, environment, noise, p, rows, log_every)
+        return self._run(acc0, environment, noise, p, rows, log_every, out=out)
 
-    def _run(self, acc0, environment, noise, p, rows: int, log_every: int):
+    def _run(self, acc0, environment, noise, p, rows: int, log_every: int, out=None):
         """One native call; ``environment = (e3s, e3s_stride, knots, g0, P, h_knot)`` (None: absent)."""
         ticks = rows * log_every
         acc0 = np.ascontiguousarray(acc0, dtype=np.float64)
@@ -200,7 +203,12 @@ class NativeLoop:
                 raise ValueError(f"NativeLoop: {what} has {got} values, needs {want}")
         e3s, stride, knots, g0, P, h_knot = environment
         acc_out = np.empty(self.n_acc)
-        out = np.empty((self.n_row, rows), order="F")
+        if out is None:
+            out = np.empty((self.n_row, rows), order="F")
+        elif out.shape != (rows, self.n_row) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"NativeLoop: out must be a C-contiguous float64 ({rows}, {self.n_row}) array")
+        else:
+            out = out.T  # the same memory: (n_row, rows) in column order, as the driver writes it
 
         def ptr(a):
             return ctypes.c_void_p(None if a is None else a.ctypes.data)

@@ -242,4 +242,38 @@ def test_knots_interpolated_in_the_native_loop_equal_the_numpy_grid(monkeypatch)
     assert calls and all(calls)  # every chunk took the knot path
     monkeypatch.setattr(EnvironmentKnots, "knot_rows", lambda self, t_grid: None)
     grid = run(sim, duration_s=600.0)
-    np.testing.assert_array_equal(native.rows, grid.rows)
+    np.testing.assert_array_equal(native.rows, grid.rows)  # rows written in place vs copied from a grid run
+    streamed = []
+    run(sim, duration_s=600.0, keep_rows=False, on_rows=lambda t, rows: streamed.append(rows.copy()))
+    np.testing.assert_array_equal(np.vstack(streamed), grid.rows)  # the knot path into fresh arrays
+
+
+def test_native_loop_writes_rows_into_a_given_array_or_refuses_it():
+    """``NativeLoop.from_knots(out=...)``: the rows land in the caller's C-contiguous (rows, n_row) array,
+    equal to a fresh call's; any other array is refused with its required shape."""
+    from adcs_opt.sim.engine import _initial_accumulator, environment_source
+    from adcs_opt.sim.native_loop import NativeLoop
+
+    sim = build_simulation(load_scenario("orcasat"))
+    loop = sim.loop()
+    native = NativeLoop(*loop.tick_functions(), loop.noise_stream)
+    rows, log_every = 30, 10
+    env = environment_source(sim)
+    knots = env.knot_rows((sim.step_s / 2) * np.arange(2 * rows * log_every + 1))
+    rng = np.random.default_rng(2)
+    acc = _initial_accumulator(sim, loop, rng)
+    noise = loop.noise_stream.draw(rng, 0, rows * log_every)
+    args = (acc, *knots, env.step_s, noise, sim.plant.p0, rows, log_every)
+    acc_a, fresh = native.from_knots(*args)
+    dest = np.full((rows, native.n_row), np.nan)
+    acc_b, given = native.from_knots(*args, out=dest)
+    np.testing.assert_array_equal(acc_a, acc_b)
+    np.testing.assert_array_equal(dest, fresh.T)
+    assert np.shares_memory(given, dest)
+    for bad in (
+        np.empty((rows + 1, native.n_row)),
+        np.empty((native.n_row, rows)),
+        np.empty((rows, native.n_row), order="F"),
+    ):
+        with pytest.raises(ValueError, match=f"C-contiguous float64 \\({rows}, {native.n_row}\\)"):
+            native.from_knots(*args, out=bad)
