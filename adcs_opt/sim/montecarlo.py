@@ -31,13 +31,13 @@ LocalCluster campaign is a pilot run in this process, so that the workers do not
 code at once, and on Linux the workers, forked from this process, start with its build
 (:func:`start_local_cluster`); on an existing cluster the pilot is the first task, alone. A magnetometer-bias
 dispersion changes constants inside the compiled closed loop, so each such run compiles its own (with
-the compiled ORCASat loop: 3.5-4 s per run, against 0.5 s for one orbit once compiled). A run is
+the ORCASat loop: ~4.6 s per run, against 0.07-0.09 s for one orbit once compiled). A run is
 built afresh (``build_simulation``, about 0.015 s for ORCASat): the public API has no way to change the
 initial state, inertia or sensor constants of a built simulation.
 
 On a cluster, runs are sent in batches (one task: several runs, their rows returned together) whose
 size :class:`BatchTuner` chooses from two measurements: the round-trip cost of a dask task (measured
-at the start of the campaign, 5-15 ms on two local workers) and the mean wall time of the runs
+at the start of the campaign, 4-15 ms on two local workers) and the mean wall time of the runs
 finished so far; a batch keeps the task overhead under 1 % of its runs' time, and at most two tasks per
 worker are in flight.
 """
