@@ -401,9 +401,16 @@ def start_local_cluster(workers: int):
     import dask
     from distributed import Client, LocalCluster
 
+    # Logs at CRITICAL only: what fails in a run comes back as its task's exception (a row with its
+    # error); at ERROR a worker whose heartbeat meets the scheduler already closing would print a
+    # traceback at shut-down (a race inside distributed, seen about once in ten campaigns).
     with dask.config.set({"distributed.worker.multiprocessing-method": worker_start_method()}):
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
         )
     return cluster, Client(cluster)
 
@@ -501,8 +508,11 @@ def run_campaign(
     bar = tqdm(total=runs, initial=runs - len(todo), unit="run", desc="runs", disable=not progress, file=sys.stderr)
     failed = 0
 
+    finished: list[dict] = []  # this session's rows (their run times size the cluster's first batches)
+
     def on_row(row: dict) -> None:
         nonlocal failed
+        finished.append({"run_wall_time_s": row["run_wall_time_s"]} if "run_wall_time_s" in row else {})
         row["session"] = session
         row["finished_unix_s"] = time.time()
         write_row(dataset, row)
@@ -539,6 +549,7 @@ def run_campaign(
                     cluster, client = start_local_cluster(workers)
                 n_workers = max(1, len(client.scheduler_info()["workers"]))
                 tuner = BatchTuner(measure_task_overhead(client), n_workers, fixed=batch_size)
+                tuner.observe(finished)  # the runs done in-process (the pilot, the measured start)
                 _execute_dask(scenario, todo, client, on_row, tuner, pilot=mode == "scheduler")
     except KeyboardInterrupt:
         interrupted = True
