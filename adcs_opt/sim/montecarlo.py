@@ -19,43 +19,40 @@ runs only the indices that have no file yet, so nothing is lost or repeated. The
 writes ``DIR/summary.json`` (run counts, the aggregate real-time factor, mean / standard deviation /
 95th percentile of every numeric metric) and ``DIR/distributions.png``.
 
-Execution: in-process for one worker; a ``distributed.LocalCluster`` of W worker processes with one
-thread each for W > 1; an existing cluster by scheduler address; by default (``workers=None``) the
-choice is made by measurement (:func:`cluster_pays`): the runs start in-process and move to a
-LocalCluster of one worker per core only once the measured run time says the remaining runs would take
-long enough for the cluster's start-up to pay. The native code of a run is
-compiled once and cached on disk (``$ADCS_OPT_CACHE``, keyed by a hash of the Function), so runs that
-share the compiled structure only load it: dispersions of the initial rates, attitude, inertia (a
-plant parameter), gyro turn-on bias (a sensor state) and noise seed all do. The first run of a
-LocalCluster campaign is a pilot run in this process, so that the workers do not all compile the same
-code at once, and on Linux the workers, forked from this process, start with its build
-(:func:`start_local_cluster`); on an existing cluster the pilot is the first task, alone. A magnetometer-bias
-dispersion changes constants inside the compiled closed loop, so each such run compiles its own (with
-the ORCASat loop: ~4.6 s per run, against 0.07-0.09 s for one orbit once compiled). A run is
-built afresh (``build_simulation``, about 0.015 s for ORCASat): the public API has no way to change the
-initial state, inertia or sensor constants of a built simulation.
+Execution (:mod:`adcs_opt.sim.campaign_execution`): in-process for one worker; a
+``distributed.LocalCluster`` of W worker processes with one thread each for W > 1; an existing
+cluster by scheduler address; by default (``workers=None``) the choice is made by measurement
+(``cluster_pays``): the runs start in-process and move to a LocalCluster of one worker per core only
+once the measured run time says the remaining runs would take long enough for the cluster's start-up to
+pay. The native code of a run is compiled once and cached on disk (``$ADCS_OPT_CACHE``, keyed by a
+hash of the Function), so runs that share the compiled structure only load it: dispersions of the
+initial rates, attitude, inertia (a plant parameter), gyro turn-on bias (a sensor state) and noise seed
+all do. The first run of a LocalCluster campaign is a pilot run in this process, so that the workers do
+not all compile the same code at once, and on Linux the workers, forked from this process, start with
+its build (``start_local_cluster``); on an existing cluster the pilot is the first task, alone. A
+magnetometer-bias dispersion changes constants inside the compiled closed loop, so each such run
+compiles its own (with the ORCASat loop: ~4.6 s per run, against 0.07-0.09 s for one orbit once
+compiled). A run is built afresh (``build_simulation``, about 0.015 s for ORCASat): the public API has
+no way to change the initial state, inertia or sensor constants of a built simulation.
 
 On a cluster, runs are sent in batches (one task: several runs, their rows returned together) whose
-size :class:`BatchTuner` chooses from two measurements: the round-trip cost of a dask task (measured
-at the start of the campaign, 4-15 ms on two local workers) and the mean wall time of the runs
-finished so far; a batch keeps the task overhead under 1 % of its runs' time, and at most two tasks per
-worker are in flight.
+size ``BatchTuner`` chooses from two measurements: the round-trip cost of a dask task (measured at the
+start of the campaign, 4-15 ms on two local workers) and the mean wall time of the runs finished so
+far; a batch keeps the task overhead under 1 % of its runs' time, and at most two tasks per worker are
+in flight.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import functools
 import hashlib
 import json
 import math
-import os
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +61,17 @@ import numpy as np
 from adcs_opt.scenario.errors import ScenarioError
 from adcs_opt.scenario.model import Scenario
 from adcs_opt.scenario.sections.montecarlo import QUANTITIES, MonteCarloConfig
+from adcs_opt.sim.campaign_execution import (
+    BatchTuner,
+    close_quietly,
+    default_workers,
+    execute_dask,
+    execute_serial,
+    execute_serial_while_cheaper,
+    measure_task_overhead,
+    sigint_ignored,
+    start_local_cluster,
+)
 from adcs_opt.sim.campaign_storage import (
     ID_COLUMNS,
     RUNS_DATASET,
@@ -219,211 +227,6 @@ def _fingerprint(source_text: str, duration_s: float | None) -> str:
     return hashlib.sha256(f"{source_text}\n--duration={duration_s!r}".encode()).hexdigest()
 
 
-def _execute_serial(scenario: Scenario, indices: Iterable[int], on_row: Callable[[dict], None]) -> None:
-    for i in indices:
-        on_row(run_one(scenario, i))
-
-
-#: Start-up of a LocalCluster before its first rows [s], by :func:`worker_start_method`: forked workers
-#: that inherit this process's builds, or spawned ones that import the package and build again
-#: (measured 0.15 s and ~4 s for two workers on the project's 2-core machine, 2026-12-15;
-#: :mod:`benchmarks.bench_montecarlo`), with a margin.
-CLUSTER_STARTUP_S = {"fork": 0.5, "spawn": 5.0}
-
-
-def cluster_pays(runs_left: int, run_time_s: float, workers: int, *, startup_s: float | None = None) -> bool:
-    """Whether a LocalCluster of ``workers`` should take over ``runs_left`` runs of ``run_time_s`` each
-    (``startup_s``: its start-up, default :data:`CLUSTER_STARTUP_S` of this platform's start method).
-
-    Even with perfect scaling the cluster saves ``runs_left * run_time_s * (1 - 1 / workers)``; it is
-    started only when that saving is twice its start-up, because cores that share a machine rarely
-    scale perfectly.
-    """
-    startup_s = CLUSTER_STARTUP_S[worker_start_method()] if startup_s is None else startup_s
-    if workers < 2 or runs_left < 1:
-        return False
-    return runs_left * run_time_s * (1.0 - 1.0 / workers) > 2.0 * startup_s
-
-
-def _execute_serial_while_cheaper(
-    scenario: Scenario, todo: list[int], on_row: Callable[[dict], None], workers: int
-) -> list[int]:
-    """Run ``todo`` in-process until :func:`cluster_pays` for the rest; the runs left for the cluster.
-
-    A run's cost is judged on the latest run: the first by its loop's wall time alone (its wall time
-    holds the one-time build and compile), the later ones by their whole wall time."""
-    queue = list(todo)
-    first = True
-    while queue:
-        row = run_one(scenario, queue.pop(0))
-        on_row(row)
-        cost = row.get("wall_time_s" if first else "run_wall_time_s")
-        first = False
-        if cost is not None and cluster_pays(len(queue), float(cost), workers):
-            return queue
-    return queue
-
-
-def _noop(i: int) -> int:
-    return i
-
-
-def measure_task_overhead(client, n_tasks: int = 12) -> float:
-    """Round-trip cost of one dask task on ``client``'s cluster [s] (no-op tasks, all workers busy)."""
-    from distributed import wait
-
-    wait(client.submit(_noop, -1, pure=False))
-    t0 = time.perf_counter()
-    wait([client.submit(_noop, i, pure=False) for i in range(n_tasks)])
-    n_workers = max(1, len(client.scheduler_info()["workers"]))
-    return (time.perf_counter() - t0) * n_workers / n_tasks
-
-
-@dataclass
-class BatchTuner:
-    """Runs per dask task, chosen from measurements: the task overhead (measured once) and the mean
-    wall time of the runs finished so far. A batch is as small as keeps the overhead below
-    ``overhead_fraction`` of its runs' time, and never so large that fewer than two batches per
-    worker remain (load balance at the end). ``fixed`` overrides the choice."""
-
-    task_overhead_s: float
-    n_workers: int
-    fixed: int | None = None
-    overhead_fraction: float = 0.01
-    run_times_s: list[float] = field(default_factory=list)
-    sizes: list[int] = field(default_factory=list)
-
-    def observe(self, rows: list[dict]) -> None:
-        self.run_times_s += [r["run_wall_time_s"] for r in rows if "run_wall_time_s" in r]
-
-    def size(self, remaining: int) -> int:
-        if self.fixed is not None:
-            k = self.fixed
-        elif not self.run_times_s:
-            k = 1  # nothing measured yet
-        else:
-            mean_run = max(float(np.mean(self.run_times_s)), 1e-6)
-            k = math.ceil(self.task_overhead_s / (self.overhead_fraction * mean_run))
-            k = max(1, min(k, remaining // (2 * self.n_workers)))
-        k = max(1, min(k, remaining))
-        self.sizes.append(k)
-        return k
-
-
-def _execute_dask(
-    scenario: Scenario,
-    todo: list[int],
-    client,
-    on_row: Callable[[dict], None],
-    tuner: BatchTuner,
-    *,
-    pilot: bool = True,
-) -> None:
-    """Feed the runs to the cluster: with ``pilot`` a pilot run alone (it compiles or loads the shared
-    native code before the other runs start), then at most two tasks per worker in flight (a killed
-    campaign loses only those), each task a batch sized by ``tuner``; rows are handed to ``on_row`` as
-    their task finishes."""
-    from distributed import as_completed
-
-    handle = client.scatter(scenario, broadcast=True)
-    queue = list(todo)
-    in_flight: dict[str, list[int]] = {}
-    pending = as_completed()
-
-    def submit() -> None:
-        k = tuner.size(len(queue))
-        batch = queue[:k]
-        del queue[:k]
-        fut = client.submit(run_batch, handle, batch, pure=False)
-        in_flight[fut.key] = batch
-        pending.add(fut)
-
-    submit()
-    while not pilot and queue and len(in_flight) < 2 * tuner.n_workers:
-        submit()
-    for fut in pending:
-        batch = in_flight.pop(fut.key)
-        try:
-            rows = fut.result()
-        except Exception as exc:  # noqa: BLE001 -- e.g. KilledWorker: the run crashed its worker repeatedly
-            rows = [
-                {
-                    "run": i,
-                    "seed": draw_run(scenario, i).seed,
-                    "completed": False,
-                    "error": f"{type(exc).__name__}: {exc}",
-                }
-                for i in batch
-            ]
-        tuner.observe(rows)
-        for row in rows:
-            on_row(row)
-        while queue and len(in_flight) < 2 * tuner.n_workers:
-            submit()
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    """Ignore SIGINT inside the block (main thread only; elsewhere a no-op)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def default_workers() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
-
-
-def worker_start_method() -> str:
-    """How a LocalCluster's worker processes start: ``fork`` on Linux, else ``spawn``."""
-    return "fork" if sys.platform.startswith("linux") else "spawn"
-
-
-def start_local_cluster(workers: int):
-    """``(cluster, client)``: a ``distributed.LocalCluster`` of ``workers`` single-threaded worker
-    processes (no dashboard, quiet logs) and its client (:func:`close_quietly` ends both).
-
-    On Linux the workers are forked from this process (:func:`worker_start_method`): they start with
-    its imports, the simulations it built (:func:`simulation_for`'s cache) and the libraries it loaded,
-    in ~0.15 s, where spawned workers import the package and build their simulation again (~3 s
-    before their first row on the project's machine). A worker the nanny restarts is spawned.
-    """
-    import logging
-
-    import dask
-    from distributed import Client, LocalCluster
-
-    # Logs at CRITICAL only: what fails in a run comes back as its task's exception (a row with its
-    # error); at ERROR a worker whose heartbeat meets the scheduler already closing would print a
-    # traceback at shut-down (a race inside distributed, seen about once in ten campaigns).
-    with dask.config.set({"distributed.worker.multiprocessing-method": worker_start_method()}):
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.CRITICAL,
-        )
-    return cluster, Client(cluster)
-
-
-def close_quietly(*parts) -> None:
-    """Close clients and clusters, ignoring the errors of workers already gone (a Ctrl-C reaches the
-    whole process group)."""
-    for part in parts:
-        if part is not None:
-            with contextlib.suppress(OSError, RuntimeError, TimeoutError):
-                part.close()
-
-
 def run_campaign(
     scenario: Scenario,
     runs: int,
@@ -523,18 +326,19 @@ def run_campaign(
 
     interrupted = False
     cluster = client = tuner = None
+    run = functools.partial(run_one, scenario)
     try:
         if todo and auto:
-            todo = _execute_serial_while_cheaper(scenario, todo, on_row, workers)
+            todo = execute_serial_while_cheaper(run, todo, on_row, workers)
             mode = "serial" if not todo else "serial, then local_cluster"
         elif todo and mode == "local_cluster":
             # The pilot runs here: it compiles (or loads) the shared native code once, and forked
             # workers start with its build.
-            _execute_serial(scenario, todo[:1], on_row)
+            execute_serial(run, todo[:1], on_row)
             todo = todo[1:]
         if todo:
             if mode == "serial":
-                _execute_serial(scenario, todo, on_row)
+                execute_serial(run, todo, on_row)
             else:
                 from distributed import Client
 
@@ -550,12 +354,12 @@ def run_campaign(
                 n_workers = max(1, len(client.scheduler_info()["workers"]))
                 tuner = BatchTuner(measure_task_overhead(client), n_workers, fixed=batch_size)
                 tuner.observe(finished)  # the runs done in-process (the pilot, the measured start)
-                _execute_dask(scenario, todo, client, on_row, tuner, pilot=mode == "scheduler")
+                execute_dask(scenario, todo, client, on_row, tuner, run_batch=run_batch, pilot=mode == "scheduler")
     except KeyboardInterrupt:
         interrupted = True
     finally:
         bar.close()
-        with _sigint_ignored():  # a second Ctrl-C must not cut the clean-up and the summary short
+        with sigint_ignored():  # a second Ctrl-C must not cut the clean-up and the summary short
             close_quietly(client, cluster)
     frame = read_runs(out)
     summary = summarise_campaign(

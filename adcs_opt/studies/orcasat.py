@@ -353,14 +353,8 @@ def run_study(
     import pandas as pd
 
     from adcs_opt.scenario.sections.montecarlo import MonteCarloConfig
-    from adcs_opt.sim.montecarlo import (
-        close_quietly,
-        completed_indices,
-        default_workers,
-        run_campaign,
-        start_local_cluster,
-        with_duration,
-    )
+    from adcs_opt.sim.campaign_execution import close_quietly, default_workers, start_local_cluster
+    from adcs_opt.sim.montecarlo import completed_indices, run_campaign, with_duration
     from adcs_opt.studies.orcasat_report import markdown_table, plot_architecture, plot_summary, report_text
 
     t0 = time.perf_counter()

@@ -215,13 +215,8 @@ def run_sizing_study(
     import pandas as pd
 
     from adcs_opt.scenario.sections.requirements import RequirementsConfig
-    from adcs_opt.sim.montecarlo import (
-        close_quietly,
-        completed_indices,
-        default_workers,
-        run_campaign,
-        start_local_cluster,
-    )
+    from adcs_opt.sim.campaign_execution import close_quietly, default_workers, start_local_cluster
+    from adcs_opt.sim.montecarlo import completed_indices, run_campaign
     from adcs_opt.sizing.fits import plot_fits
     from adcs_opt.sizing.models import SizingModels
     from adcs_opt.sizing.nlp import solve_continuous

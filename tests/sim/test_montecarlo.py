@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from adcs_opt.cli import main
 from adcs_opt.scenario import ScenarioError, load_scenario, parse_scenario, scenario_text
 from adcs_opt.scenario.sections.montecarlo import Dispersion
+from adcs_opt.sim import campaign_execution as ex
 from adcs_opt.sim import montecarlo as mc
 
 MC_TABLE = """
@@ -340,11 +341,11 @@ def test_serial_and_local_cluster_give_identical_rows(scenario, tmp_path):
 
 def test_cluster_pays_only_when_the_remaining_runs_repay_twice_its_start_up():
     # 32 one-orbit ORCASat runs (0.15 s each) stay serial; 100 three-orbit runs (0.4 s) go to 2 workers.
-    assert not mc.cluster_pays(30, 0.15, 2, startup_s=5.0)
-    assert not mc.cluster_pays(30, 0.4, 2, startup_s=5.0)  # 6 s saved at best, against 2 x 5 s
-    assert mc.cluster_pays(98, 0.4, 2, startup_s=5.0)  # 19.6 s saved at best
-    assert mc.cluster_pays(30, 4.0, 2, startup_s=5.0)  # runs that compile their own loop
-    assert not mc.cluster_pays(10**6, 10.0, 1) and not mc.cluster_pays(0, 10.0, 8)
+    assert not ex.cluster_pays(30, 0.15, 2, startup_s=5.0)
+    assert not ex.cluster_pays(30, 0.4, 2, startup_s=5.0)  # 6 s saved at best, against 2 x 5 s
+    assert ex.cluster_pays(98, 0.4, 2, startup_s=5.0)  # 19.6 s saved at best
+    assert ex.cluster_pays(30, 4.0, 2, startup_s=5.0)  # runs that compile their own loop
+    assert not ex.cluster_pays(10**6, 10.0, 1) and not ex.cluster_pays(0, 10.0, 8)
 
 
 def test_default_workers_are_chosen_by_measurement(scenario, tmp_path, monkeypatch):
@@ -353,7 +354,7 @@ def test_default_workers_are_chosen_by_measurement(scenario, tmp_path, monkeypat
     assert short.summary["mode"] == "serial" and short.summary["workers_chosen_by"] == "measurement"
     assert serial.summary["workers_chosen_by"] == "caller"
     # A cluster that starts for free pays at once: one run measured in-process, the rest on 2 workers.
-    monkeypatch.setattr(mc, "CLUSTER_STARTUP_S", {"fork": 0.0, "spawn": 0.0})
+    monkeypatch.setattr(ex, "CLUSTER_STARTUP_S", {"fork": 0.0, "spawn": 0.0})
     monkeypatch.setattr(mc, "default_workers", lambda: 2)
     moved = mc.run_campaign(scenario, 5, tmp_path / "moved")
     assert moved.summary["mode"] == "serial, then local_cluster" and moved.summary["workers"] == 2
@@ -411,14 +412,14 @@ def test_a_draw_outside_the_loader_limits_is_a_failed_run(scenario):
 
 
 def test_batch_size_follows_the_measured_overhead_and_run_time():
-    tuner = mc.BatchTuner(task_overhead_s=0.01, n_workers=2)
+    tuner = ex.BatchTuner(task_overhead_s=0.01, n_workers=2)
     assert tuner.size(100) == 1  # nothing measured yet
     tuner.observe([{"run_wall_time_s": 0.08}] * 4)
     assert tuner.size(100) == 13  # 10 ms per task is under 1 % of thirteen 0.08 s runs (12.5 needed)
     assert tuner.size(12) == 3  # at least two batches per worker remain
     tuner.observe([{"run_wall_time_s": 5.0}] * 100)
     assert tuner.size(100) == 1  # long runs: one per task
-    assert mc.BatchTuner(0.01, 2, fixed=4).size(100) == 4
+    assert ex.BatchTuner(0.01, 2, fixed=4).size(100) == 4
 
 
 def test_killed_campaign_resumes_with_nothing_lost_or_repeated(scenario_file, scenario, tmp_path):
