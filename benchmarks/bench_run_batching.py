@@ -23,11 +23,10 @@ import time
 
 import numpy as np
 
-from adcs_opt.models.context import ENV_SIZE
 from adcs_opt.scenario import load_scenario
 from adcs_opt.sim import engine
 from adcs_opt.sim.compile import NATIVE_CFLAGS, _shared_library
-from adcs_opt.sim.native_loop import NativeLoop, driver_source
+from adcs_opt.sim.native_loop import NativeLoop, driver_fields, driver_source
 from adcs_opt.sim.setup import build_simulation
 
 MAX_RUNS = 16
@@ -97,18 +96,7 @@ def main() -> None:
     plain, logged = loop.tick_functions()
     stream = loop.noise_stream
     single = NativeLoop(plain, logged, stream)
-    sizes = {
-        "n_env": ENV_SIZE,
-        "sz_arg": max(plain.sz_arg(), logged.sz_arg()),
-        "sz_res": max(plain.sz_res(), logged.sz_res()),
-        "n_acc": logged.size1_in(0),
-        "n_noise": logged.size1_in(2),
-        "n_noise_decl": max(1, logged.size1_in(2)),
-        "n_row": logged.size1_out(1),
-        "plain": plain.name(),
-        "logged": logged.name(),
-        "max_runs": MAX_RUNS,
-    }
+    sizes = {**driver_fields(plain, logged, stream.ratio), "max_runs": MAX_RUNS}
     source = driver_source(plain, logged, stream.ratio) + LOCKSTEP.format(**sizes)
     lockstep = ctypes.CDLL(str(_shared_library(logged, NATIVE_CFLAGS, extra=(plain,), extra_source=source)))
     lockstep.loop_lockstep.restype = ctypes.c_int

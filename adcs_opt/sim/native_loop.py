@@ -109,26 +109,31 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real* acc0, const casadi_real* e3s,
 """
 
 
-def driver_source(plain: ca.Function, logged: ca.Function, noise_ratio, *, name: str = "loop_chunk") -> str:
-    """C text of the chunk driver for the tick Functions ``plain`` and ``logged`` (same inputs), the
-    noise entry ``i`` drawn every ``noise_ratio[i]`` ticks."""
+def driver_fields(plain: ca.Function, logged: ca.Function, noise_ratio, *, name: str = "loop_chunk") -> dict:
+    """The sizes and names the driver's C text is formatted with (also for drivers written beside it)."""
     ratio = [int(r) for r in noise_ratio]
     if len(ratio) != logged.size1_in(2) or min(ratio, default=1) < 1:
         raise ValueError(f"driver_source: noise_ratio {ratio} for {logged.size1_in(2)} noise entries")
-    return _DRIVER.format(
-        noise_ratio=", ".join(map(str, ratio)) or "1",
-        n_noise_decl=max(1, len(ratio)),
-        name=name,
-        plain=plain.name(),
-        logged=logged.name(),
-        sz_arg=max(plain.sz_arg(), logged.sz_arg()),
-        sz_res=max(plain.sz_res(), logged.sz_res()),
-        n_acc=logged.size1_in(0),
-        n_e3s=logged.size1_in(1),
-        n_noise=logged.size1_in(2),
-        n_row=logged.size1_out(1),
-        n_env=ENV_SIZE,
-    )
+    return {
+        "noise_ratio": ", ".join(map(str, ratio)) or "1",
+        "n_noise_decl": max(1, len(ratio)),
+        "name": name,
+        "plain": plain.name(),
+        "logged": logged.name(),
+        "sz_arg": max(plain.sz_arg(), logged.sz_arg()),
+        "sz_res": max(plain.sz_res(), logged.sz_res()),
+        "n_acc": logged.size1_in(0),
+        "n_e3s": logged.size1_in(1),
+        "n_noise": logged.size1_in(2),
+        "n_row": logged.size1_out(1),
+        "n_env": ENV_SIZE,
+    }
+
+
+def driver_source(plain: ca.Function, logged: ca.Function, noise_ratio, *, name: str = "loop_chunk") -> str:
+    """C text of the chunk driver for the tick Functions ``plain`` and ``logged`` (same inputs), the
+    noise entry ``i`` drawn every ``noise_ratio[i]`` ticks."""
+    return _DRIVER.format(**driver_fields(plain, logged, noise_ratio, name=name))
 
 
 class NativeLoop:
