@@ -130,6 +130,13 @@ def _codegen_parser(sub) -> None:
     cg.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
     cg.add_argument("--float32", action="store_true", help="single precision: float literals and float libm calls")
     cg.add_argument(
+        "--optimize",
+        choices=("speed", "size"),
+        default="speed",
+        help="speed (default): the simulator's composition, a fresh and a quiet tick; size: one program with "
+        "loops where the algebra allows, for a flash-limited computer (the same values, a slower quiet tick)",
+    )
+    cg.add_argument(
         "--record",
         type=float,
         default=60.0,
@@ -148,9 +155,12 @@ def _codegen(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.record > 0:
         check_run_span(scenario.simulation.epoch_utc, args.record, key="--record")
-    emitted = export_scenario(scenario, args.out, float32=args.float32, record_s=args.record)
+    emitted = export_scenario(scenario, args.out, float32=args.float32, optimize=args.optimize, record_s=args.record)
     precision = "float32" if args.float32 else "double"
-    print(f"wrote {len(emitted.files)} files to {args.out} ({precision}); build with: make -C {args.out}")
+    print(
+        f"wrote {len(emitted.files)} files to {args.out} ({precision}, optimized for {args.optimize}); "
+        f"build with: make -C {args.out}"
+    )
     return 0
 
 

@@ -16,6 +16,7 @@ Array conventions
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -289,7 +290,32 @@ def safe_normalize(v, eps: float = 1e-150):
 
 
 # ----------------------------------------------------------------------------- shared sub-functions
-def shared_function(name: str):
+_SIZE_OPTIMIZED = [False]
+
+
+@contextlib.contextmanager
+def size_optimized():
+    """Inside: symbolic code is composed for code size (the C export's ``optimize="size"``).
+
+    Shared functions that declare a looped form (``shared_function(..., loops=True)``) are traced on MX
+    symbols, so that their matrix products, sums and index gathers are loops in the generated C rather
+    than one statement per element; the others keep their SX form (scalar code is smaller as SX). The
+    expressions are the same; only their composition differs.
+    """
+    before = _SIZE_OPTIMIZED[0]
+    _SIZE_OPTIMIZED[0] = True
+    try:
+        yield
+    finally:
+        _SIZE_OPTIMIZED[0] = before
+
+
+def optimizing_size() -> bool:
+    """True inside :func:`size_optimized`."""
+    return _SIZE_OPTIMIZED[0]
+
+
+def shared_function(name: str, *, loops: bool = False):
     """Decorator: a model function that symbolic code calls as one never-inlined CasADi Function.
 
     On numbers the function runs as written. On CasADi symbols it is traced once per argument shape
@@ -301,6 +327,10 @@ def shared_function(name: str):
 
     Positional arguments are the array inputs (numbers or CasADi columns/matrices); the decorated
     function returns one array or a tuple of arrays.
+
+    ``loops``: the function is written with matrix operations (products, sums, index gathers) that
+    are loops when traced on MX; inside :func:`size_optimized` it is traced so (the same operations
+    in the same order: equal values, less code, some run time).
     """
 
     def decorate(fn):
@@ -310,10 +340,15 @@ def shared_function(name: str):
             if not is_symbolic(*args):
                 return fn(*args, **constants)
             shapes = tuple(_shape_of(a) for a in args)
-            key = (shapes, tuple(sorted(constants.items())))
+            looped = loops and optimizing_size()
+            key = (shapes, tuple(sorted(constants.items())), looped)
             if key not in traced:
                 traced[key] = _traced(
-                    f"{name}_{len(traced)}", lambda *x: fn(*x, **constants), shapes, {"never_inline": True}
+                    f"{name}{'_loops' if looped else ''}_{len(traced)}",
+                    lambda *x: fn(*x, **constants),
+                    shapes,
+                    {"never_inline": True},
+                    symbols=ca.MX if looped else ca.SX,
                 )
             return _call(*traced[key], args)
 
@@ -354,7 +389,7 @@ def branch(name: str, flag, if_true, if_false, *args):
             return tuple(where(f > 0.5, x, y) for x, y in zip(a, b))
         return where(f > 0.5, a, b)
     shapes = tuple(_shape_of(a) for a in args)
-    key = (name, if_true, if_false, shapes)
+    key = (name, if_true, if_false, shapes, optimizing_size())
     if key not in _BRANCHES:
         g_true, single = _traced(f"{name}_taken", if_true, shapes, dense=True)
         g_false, single_false = _traced(f"{name}_skipped", if_false, shapes, dense=True)
@@ -376,13 +411,13 @@ def branch(name: str, flag, if_true, if_false, *args):
     return _call(wrapper, single, (flag, *args))
 
 
-def _traced(name: str, fn, shapes, opts: dict | None = None, *, dense: bool = False):
-    """``(Function, single)``: ``fn`` traced on SX symbols of ``shapes`` (CSE on); ``single`` when it
-    returns one array rather than a tuple. ``dense``: outputs densified (a Switch's cases must agree)."""
-    syms = [ca.SX.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
+def _traced(name: str, fn, shapes, opts: dict | None = None, *, dense: bool = False, symbols=ca.SX):
+    """``(Function, single)``: ``fn`` traced on ``symbols`` (SX or MX) of ``shapes`` (CSE on); ``single``
+    when it returns one array rather than a tuple. ``dense``: outputs densified (a Switch's cases must agree)."""
+    syms = [symbols.sym(f"in{k}", *s) for k, s in enumerate(shapes)]
     out = fn(*syms)
     single = not isinstance(out, tuple)
-    outs = [ca.SX(o) for o in ((out,) if single else out)]
+    outs = [symbols(o) for o in ((out,) if single else out)]
     f = ca.Function(name, syms, [ca.densify(o) for o in outs] if dense else outs, {"cse": True, **(opts or {})})
     if f.has_free():
         raise ValueError(f"{name!r} has free symbols: {f.get_free()}")

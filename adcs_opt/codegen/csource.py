@@ -10,8 +10,9 @@
   :mod:`adcs_opt.codegen.emit`; the helpers (``casadi_sq``, ``casadi_fmax`` ...) become ``static``;
 * parameters a generated function does not read are cast to ``void`` (``-Wall -Wextra -Werror``);
 * the null-pointer tests on every input read and output write (``arg[1] ? arg[1][4] : 0``,
-  ``if (res[0] != 0) res[0][3] = a``) are dropped where the wrappers pass every pointer (a size
-  lever: they are one compare and branch per access);
+  ``if (res[0] != 0) res[0][3] = a``) and on the pointers handed to calls (``arg[1] ? arg[1]+46 :
+  casadi_zeros``) are dropped where the wrappers pass every pointer (a size lever: one compare and
+  branch per access, and the table of zeros a null argument would stand for);
 * with ``float32``: every floating literal gets the ``f`` suffix (a double literal would promote the
   arithmetic around it to double), literals below the float range become ``FLT_MIN`` (they would
   flush to zero), and each libm call is mapped to its float version (``sqrt`` -> ``sqrtf`` ...), so no
@@ -104,6 +105,11 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
     # Null-pointer tests on argument reads and result writes (every pointer is set by the wrappers).
     src = re.sub(r"\barg\[(\d+)\]\s*\?\s*arg\[\1\]\[(\d+)\]\s*:\s*0\b", r"arg[\1][\2]", src)
     src = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", r"\2", src)
+    # ... and on the pointers handed down to calls: a null argument would stand for zeros (the zeros
+    # table), but no caller passes one (the generated calls set every pointer to a buffer).
+    src = re.sub(r"\barg\[(\d+)\]\s*\?\s*(arg\[\1\](?:\s*\+\s*\d+)?)\s*:\s*(?:0|casadi_zeros)\s*;", r"\2;", src)
+    if re.search(r"\barg\d*\[\d+\]\s*=\s*0\s*;", src):
+        raise CodegenError("generated C passes a null argument to a call: the zeros table is still needed")
     # Tables nobody reads any more.
     for table in re.findall(r"^static const casadi_(?:int|real) (casadi_\w+)\[", src, flags=re.M):
         if len(re.findall(rf"\b{table}\b", src)) <= 2:  # its #define and its definition

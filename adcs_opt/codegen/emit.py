@@ -60,9 +60,10 @@ class EmittedSoftware:
     out_dir: Path
     files: tuple[Path, ...]
     float32: bool
-    function: ca.Function  #: the emitted step Function (``FlightSoftware.function()``)
+    function: ca.Function  #: the emitted step Function (``FlightSoftware.function(optimize=...)``)
     blocks: tuple[BlockEntry, ...]
     n_recorded: int  #: ticks in recorded_inputs.csv (0: none shipped)
+    optimize: str = "speed"  #: the step's composition (``FlightSoftware.function(optimize=...)``)
 
 
 def check_emittable(fsw: FlightSoftware) -> None:
@@ -129,6 +130,7 @@ def emit_flight_software(
     measurements: tuple[Signal, ...],
     initial_state: np.ndarray,
     float32: bool = False,
+    optimize: str = "speed",
     title: str = "flight software",
     recorded: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> EmittedSoftware:
@@ -139,6 +141,7 @@ def emit_flight_software(
     measurements : the Signals of ``y`` (:func:`measurement_signals`), sizes as ``fsw.measurements``.
     initial_state : ``x_fsw`` at ``t = 0`` (what ``adcs_fsw_init`` fills).
     float32 : ``adcs_real = float`` (float literals, float libm calls).
+    optimize : ``"speed"`` (the simulator's Function) or ``"size"``: ``FlightSoftware.function(optimize=...)``.
     recorded : ``(t (N,), y (N, n_y), outputs (N, n_u + n_logs))`` shipped for ``main.c``.
     """
     check_emittable(fsw)
@@ -155,7 +158,7 @@ def emit_flight_software(
         "commands": members(fsw.command_signals, group="commands"),
         "logs": members(fsw.log_signals, group="logs"),
     }
-    f = fsw.function()
+    f = fsw.function(optimize=optimize)
     blocks = block_entries(fsw)
     real = "float" if float32 else "double"
     units = {f"meas.{s.name}": s for s in measurements}
@@ -171,6 +174,7 @@ def emit_flight_software(
     header = templates.header(
         title=title,
         float32=float32,
+        optimize=optimize,
         dt=fsw.dt,
         groups=groups,
         work={"arg": f.sz_arg(), "res": f.sz_res(), "iw": max(f.sz_iw(), 1), "w": max(f.sz_w(), 1)},
@@ -207,6 +211,7 @@ def emit_flight_software(
     files["README.md"] = templates.readme(
         title=title,
         float32=float32,
+        optimize=optimize,
         dt=fsw.dt,
         groups=groups,
         blocks=blocks,
@@ -219,7 +224,7 @@ def emit_flight_software(
         p = out / name
         p.write_text(text, encoding="utf-8")
         paths.append(p)
-    return EmittedSoftware(out, tuple(paths), float32, f, blocks, n_rec)
+    return EmittedSoftware(out, tuple(paths), float32, f, blocks, n_rec, optimize)
 
 
 def _instructions(f: ca.Function) -> int:
@@ -295,7 +300,9 @@ def record_run(sim, duration_s: float):
     return raw.t_s, y, outputs
 
 
-def export_scenario(scenario, out_dir, *, float32: bool = False, record_s: float = 60.0) -> EmittedSoftware:
+def export_scenario(
+    scenario, out_dir, *, float32: bool = False, optimize: str = "speed", record_s: float = 60.0
+) -> EmittedSoftware:
     """Emit the flight software of a validated scenario, with ``record_s`` of recorded inputs."""
     from adcs_opt.scenario import ScenarioError
     from adcs_opt.sim.setup import build_simulation
@@ -314,6 +321,7 @@ def export_scenario(scenario, out_dir, *, float32: bool = False, record_s: float
         measurements=measurement_signals(sim.sensors),
         initial_state=scenario_initial_state(sim),
         float32=float32,
+        optimize=optimize,
         title=title,
         recorded=recorded,
     )

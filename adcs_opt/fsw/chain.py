@@ -26,6 +26,9 @@ from adcs_opt.fsw.block import STAGES, FlightSoftwareError, FswBlock, FswContext
 from adcs_opt.fsw.sensing import any_fresh
 from adcs_opt.models.plant import Signal
 
+#: How :meth:`FlightSoftware.function` composes the chain: for run time (the simulator) or code size.
+OPTIMIZE = ("speed", "size")
+
 
 def _size(signals) -> int:
     return sum(s.size for s in signals)
@@ -191,9 +194,13 @@ class FlightSoftware:
         """Sample periods whose freshness gates the measurement updates (from the sensing block)."""
         return tuple(sorted({p for b in self.blocks for p in b.gated_periods}))
 
-    def function(self, name: str = "adcs_fsw", *, logs: bool = True) -> ca.Function:
+    def function(self, name: str = "adcs_fsw", *, logs: bool = True, optimize: str = "speed") -> ca.Function:
         """The chain as ``name(t, x_fsw, y) -> (x_fsw_next, u_cmd, logs)`` (``logs=False``: an empty
         ``logs``, for the ticks that log nothing; the same states and commands).
+
+        ``optimize`` chooses how the same block expressions are composed (:data:`OPTIMIZE`): ``"speed"``
+        (the simulator's, described below) or ``"size"`` (:meth:`_size_function`, the C export for a
+        flash-limited computer: the same values, less code, a slower quiet tick).
 
         The work only fresh samples need sits behind branches (:func:`adcs_opt.backend.branch`) on
         :attr:`FswContext.fresh` (the on-board environment model, the magnetic LQR gain) and on each
@@ -204,6 +211,10 @@ class FlightSoftware:
         between them on the tick's freshness (a ``Switch``: only one runs). The branches left on
         validities run at run time (each body once in the C).
         """
+        if optimize not in OPTIMIZE:
+            raise FlightSoftwareError(f"optimize: got {optimize!r}; allowed: {', '.join(map(repr, OPTIMIZE))}")
+        if optimize == "size":
+            return self._size_function(name, logs=logs)
         periods = self.gated_periods()
         if not periods:
             return self._sx_function(name, fresh=1.0, logs=logs)
@@ -216,6 +227,27 @@ class FlightSoftware:
         # Case 0 (quiet) when no gated sample is fresh, else the fresh tick.
         out = switch(ca.if_else(any_fresh(t, periods) > 0.5, 1, 0), t, x, y)
         return ca.Function(name, [t, x, y], list(out), ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
+
+    def _size_function(self, name: str, *, logs: bool) -> ca.Function:
+        """The chain traced once on MX symbols, inside :func:`adcs_opt.backend.size_optimized`.
+
+        One program instead of the fresh and quiet SX ticks: every branch on freshness runs at run time.
+        Between the shared sub-Functions the values stay in the work array (a call passes pointers to
+        them; an SX call node copies each element in and out), and the sub-Functions that declare a
+        looped form (``shared_function(..., loops=True)``) are traced on MX, so that their matrix
+        products and index gathers are C loops. The operations and their order are the SX chain's: the
+        values are equal (tested bit for bit on a recorded run).
+        """
+        t = ca.MX.sym("t")
+        x = ca.MX.sym("x_fsw", self.n_states)
+        y = ca.MX.sym("y", self.n_measurements)
+        with bk.size_optimized():
+            x_next, u, log_values = self.step(t, x, y)
+        log_values = log_values if logs else ca.MX(0, 1)
+        f = ca.Function(name, [t, x, y], [x_next, u, log_values], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
+        if f.has_free():
+            raise FlightSoftwareError(f"flight software has free symbols: {f.get_free()}")
+        return f
 
     def block_functions(self) -> tuple[ca.Function, ...]:
         """One Function per block, in chain order: each block callable on its own (the C export's entry points).

@@ -167,7 +167,7 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
     N = coeffs.degree
     g, h = coeffs.g, coeffs.h
     if bk.is_symbolic(r_m, cos_theta, sin_theta, cos_phi, sin_phi) and isinstance(g, np.ndarray):
-        B_r, B_t, B_p = _synthesis_loop(N, g.shape, g.tobytes(), h.tobytes())(
+        B_r, B_t, B_p = _synthesis_loop(N, g.shape, g.tobytes(), h.tobytes(), bk.optimizing_size())(
             r_m, cos_theta, sin_theta, cos_phi, sin_phi
         )
         return SphericalField(B_r=B_r, B_theta=B_t, B_phi=B_p)
@@ -216,21 +216,39 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
 
 # ----------------------------------------------------------------------------- the synthesis as a loop
 # On symbols with numeric coefficients (the on-board model) the synthesis above becomes a loop over
-# the degree: one SX step of fixed width N + 1 (orders m = 0..N, masked where m > n), folded N times
+# the degree: one step of fixed width N + 1 (orders m = 0..N, masked where m > n), folded N times
 # over a constant table of the recursion's coefficients. The generated C holds one degree and a loop
 # instead of the ~N^2 unrolled terms; the operations per term are those above, in the same order
 # (the terms beyond the degree are exact zeros), so the value equals the unrolled synthesis to
 # round-off (measured: within 1e-15 relative, mostly bit for bit).
+#
+# One degree is :func:`_order_terms` at every order: evaluated on (N + 1)-vectors (SX, straight-line:
+# the simulator's form), or, inside ``bk.size_optimized()``, traced once on scalars and mapped over the
+# orders (a C loop inside the degree loop: the C export's ``optimize="size"``). The same operations.
 
 
-@functools.lru_cache(maxsize=16)
-def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: bytes):
+def _order_terms(P1, dP1, R1, P2, dP2, R2, P1_, dP1_, R1_, cm, sm, a1, a2, gn, hn, m, diag, ct, st, k_n, first):
+    """One degree of the recursion at order(s) ``m`` (elementwise: scalars or vectors of orders).
+
+    ``P1, dP1, R1`` / ``P2, dP2, R2``: P, dP/dtheta and P / sin(theta) of degrees n-1 / n-2 at ``m``;
+    ``P1_, dP1_, R1_``: those of degree n-1 at order m-1 (the sectoral term); ``a1, a2, gn, hn``: the
+    recursion coefficients and Gauss coefficients of (n, m), zero beyond the degree; ``diag``: 1 where
+    m == n; ``first``: 1 at degree 1. Returns P, dP, R of degree n and the three sums' terms at ``m``.
+    """
     import casadi as ca
 
+    # a1 = a2 = 0 where m >= n, so the recursion terms vanish there without a mask (exact zeros);
+    # R at m = 0 is never used (its east term is multiplied by m = 0).
+    P = (a1 * ct * P1 - a2 * P2) + diag * (k_n * st * P1_)
+    dP = (a1 * (ct * dP1 - st * P1) - a2 * dP2) + diag * (k_n * (ct * P1_ + st * dP1_))
+    R = (a1 * ct * R1 - a2 * R2) + diag * ca.if_else(first > 0.5, 1.0, k_n * st * R1_)
+    cos_term = gn * cm + hn * sm
+    return P, dP, R, cos_term * P, cos_term * dP, m * (gn * sm - hn * cm) * R
+
+
+def _recursion_table(N: int, g: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """(4 (N + 1) + 2, N): column n - 1 holds a1, a2, g_n, h_n (orders 0..N, zero where m > n), k_n, n + 1."""
     M = N + 1
-    g = np.frombuffer(g_bytes).reshape(shape)
-    h = np.frombuffer(h_bytes).reshape(shape)
-    # Table column n-1 for degree n: a1, a2, g_n, h_n (orders 0..N, zero where m > n), k_n, n + 1.
     m = np.arange(M, dtype=float)
     cols = []
     for n in range(1, N + 1):
@@ -242,7 +260,29 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
         gn = np.where(m <= n, g[n, :M] if g.shape[1] >= M else 0.0, 0.0)
         hn = np.where(m <= n, h[n, :M] if h.shape[1] >= M else 0.0, 0.0)
         cols.append(np.concatenate([a1, a2, gn, hn, [k_n, n + 1.0]]))
-    table = np.stack(cols, axis=1)
+    return np.stack(cols, axis=1)
+
+
+def _start_terms(r, c_t, s_t, c_p, s_p, M: int):
+    """P, dP, R of degree 0 (and zeros for degree -1), cos/sin(m phi) by angle addition, (a/r)^2, a/r."""
+    cmv, smv = [1.0 + 0.0 * c_p, c_p], [0.0 * s_p, s_p]
+    for k in range(2, M):
+        cmv.append(cmv[k - 1] * c_p - smv[k - 1] * s_p)
+        smv.append(smv[k - 1] * c_p + cmv[k - 1] * s_p)
+    a_r = IGRF_RADIUS_M / r
+    return cmv[:M], smv[:M], a_r
+
+
+@functools.lru_cache(maxsize=16)
+def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: bytes, looped: bool = False):
+    import casadi as ca
+
+    M = N + 1
+    g = np.frombuffer(g_bytes).reshape(shape)
+    h = np.frombuffer(h_bytes).reshape(shape)
+    table = _recursion_table(N, g, h)
+    if looped:
+        return _synthesis_mapped(N, table)
 
     # Accumulator: P, dP, R of degrees n-1 and n-2, B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta,
     # a/r, the degree n - 1, cos/sin m phi.
@@ -254,26 +294,23 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
     a1, a2, gn, hn = (row[i * M : (i + 1) * M] for i in range(4))
     k_n, n1 = row[4 * M], row[4 * M + 1]
     n_deg = n_prev + 1.0
-    mm = ca.DM(m)
+    mm = ca.DM(np.arange(M, dtype=float))
     diag = ca.if_else(mm == n_deg, 1.0, 0.0)  # elementwise on the constant orders
     first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
 
     def shift(v):  # v[m - 1] at m (zero at m = 0)
         return ca.vertcat(0.0, v[0 : M - 1])
 
-    # a1 = a2 = 0 where m >= n, so the recursion terms vanish there without a mask (exact zeros);
-    # R at m = 0 is never used (the east sum starts at m = 1).
-    P = (a1 * ct * P1 - a2 * P2) + diag * (k_n * st * shift(P1))
-    dP = (a1 * (ct * dP1 - st * P1) - a2 * dP2) + diag * (k_n * (ct * shift(P1) + st * shift(dP1)))
-    R = (a1 * ct * R1 - a2 * R2) + diag * ca.if_else(first > 0.5, 1.0, k_n * st * shift(R1))
+    P, dP, R, t_r, t_t, t_p = _order_terms(
+        P1, dP1, R1, P2, dP2, R2, shift(P1), shift(dP1), shift(R1), cm, sm, a1, a2, gn, hn, mm, diag, ct, st, k_n, first
+    )
     ar_pow = ar_pow * ar
     s_r = s_t = s_p = 0.0
     for k in range(M):
-        cos_term = gn[k] * cm[k] + hn[k] * sm[k]
-        s_r = s_r + cos_term * P[k]
-        s_t = s_t + cos_term * dP[k]
+        s_r = s_r + t_r[k]
+        s_t = s_t + t_t[k]
         if k >= 1:
-            s_p = s_p + mm[k] * (gn[k] * sm[k] - hn[k] * cm[k]) * R[k]
+            s_p = s_p + t_p[k]
     x_next = ca.vertcat(
         P,
         dP,
@@ -295,12 +332,8 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
     degree_step = ca.Function(f"igrf_degree_step_{N}", [x, row], [x_next])
 
     r, c_t, s_t_, c_p, s_p_ = (ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
-    cmv, smv = [1.0 + 0.0 * c_p, c_p], [0.0 * s_p_, s_p_]
-    for k in range(2, M):
-        cmv.append(cmv[k - 1] * c_p - smv[k - 1] * s_p_)
-        smv.append(smv[k - 1] * c_p + cmv[k - 1] * s_p_)
-    a_r = IGRF_RADIUS_M / r
-    x0 = ca.vertcat(1.0 + 0.0 * c_t, ca.SX.zeros(6 * M - 1 + 3), a_r * a_r, c_t, s_t_, a_r, 0.0, *cmv[:M], *smv[:M])
+    cmv, smv, a_r = _start_terms(r, c_t, s_t_, c_p, s_p_, M)
+    x0 = ca.vertcat(1.0 + 0.0 * c_t, ca.SX.zeros(6 * M - 1 + 3), a_r * a_r, c_t, s_t_, a_r, 0.0, *cmv, *smv)
     start = ca.Function(f"igrf_start_{N}", [r, c_t, s_t_, c_p, s_p_], [x0])
 
     ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
@@ -309,6 +342,78 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
         f"igrf_synthesis_{N}",
         ins,
         [x_final[6 * M], x_final[6 * M + 1], x_final[6 * M + 2]],
+        {"never_inline": True},
+    )
+
+
+def _synthesis_mapped(N: int, table: np.ndarray):
+    """The synthesis for code size: :func:`_order_terms` traced on scalars, mapped over the orders
+    (an MX degree step folded over the degrees: two nested C loops).
+
+    Accumulator: the orders' state ``S`` (8 x (N + 1), column m: P, dP, R of degrees n-1 and n-2,
+    cos/sin m phi) stacked column by column, then B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta, a/r
+    and the degree n - 1. The table column of a degree is reordered to order-major (a1, a2, g, h of
+    each order, then k_n, n + 1).
+    """
+    import casadi as ca
+
+    M = N + 1
+    scal = [ca.SX.sym(k) for k in ("P1", "dP1", "R1", "P2", "dP2", "R2", "P1_", "dP1_", "R1_", "cm", "sm")]
+    coef = [ca.SX.sym(k) for k in ("a1", "a2", "gn", "hn", "m")]
+    glob = [ca.SX.sym(k) for k in ("ct", "st", "k_n", "n_deg")]
+    ct, st, k_n, n_deg = glob
+    diag = ca.if_else(coef[4] == n_deg, 1.0, 0.0)
+    first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
+    out = _order_terms(*scal, *coef[:4], coef[4], diag, ct, st, k_n, first)
+    order = ca.Function(
+        f"igrf_order_{N}",
+        [ca.vertcat(*scal), ca.vertcat(*coef), ca.vertcat(*glob)],
+        [ca.vertcat(*out[:3]), ca.vertcat(*out[3:])],
+        {"cse": True},
+    )
+    orders = order.map(M, "serial")
+
+    x = ca.MX.sym("x", 8 * M + 8)
+    row = ca.MX.sym("row", 4 * M + 2)
+    S = ca.reshape(x[0 : 8 * M], 8, M)
+    B_r, B_t, B_p, ar_pow, ct_, st_, ar, n_prev = ca.vertsplit(x[8 * M :])
+    n_deg_ = n_prev + 1.0
+    shifted = ca.horzcat(ca.MX.zeros(3, 1), S[0:3, 0 : M - 1])  # degree n-1 at order m - 1
+    inputs = ca.vertcat(S[0:6, :], shifted, S[6:8, :])
+    coefs = ca.vertcat(ca.reshape(row[0 : 4 * M], 4, M), ca.DM(np.arange(M, dtype=float)).T)
+    P_new, terms = orders(inputs, coefs, ca.vertcat(ct_, st_, row[4 * M], n_deg_))
+    sums = ca.mtimes(terms, ca.DM.ones(M, 1))  # in order m = 0..N, as the sums above
+    ar_pow = ar_pow * ar
+    S_next = ca.vertcat(P_new, S[0:3, :], S[6:8, :])
+    x_next = ca.vertcat(
+        ca.reshape(S_next, 8 * M, 1),
+        B_r + row[4 * M + 1] * ar_pow * sums[0],
+        B_t - ar_pow * sums[1],
+        B_p + ar_pow * sums[2],
+        ar_pow,
+        ct_,
+        st_,
+        ar,
+        n_deg_,
+    )
+    degree_step = ca.Function(f"igrf_degree_step_loops_{N}", [x, row], [x_next])
+
+    r, c_t, s_t_, c_p, s_p_ = (ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
+    cmv, smv, a_r = _start_terms(r, c_t, s_t_, c_p, s_p_, M)
+    cols = []
+    for k in range(M):
+        p0 = 1.0 + 0.0 * c_t if k == 0 else 0.0
+        cols += [p0, 0.0, 0.0, 0.0, 0.0, 0.0, cmv[k], smv[k]]
+    x0 = ca.vertcat(*cols, 0.0, 0.0, 0.0, a_r * a_r, c_t, s_t_, a_r, 0.0)
+    start = ca.Function(f"igrf_start_loops_{N}", [r, c_t, s_t_, c_p, s_p_], [x0])
+
+    order_major = np.vstack([table[: 4 * M].reshape(4, M, -1).transpose(1, 0, 2).reshape(4 * M, -1), table[4 * M :]])
+    ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
+    x_final = degree_step.fold(N)(start(*ins), ca.DM(order_major))
+    return ca.Function(
+        f"igrf_synthesis_loops_{N}",
+        ins,
+        [x_final[8 * M], x_final[8 * M + 1], x_final[8 * M + 2]],
         {"never_inline": True},
     )
 
