@@ -98,13 +98,14 @@ int main(int argc, char **argv) {
 """
 
 
-def _emit(sim, directory: Path, *, float32: bool, recorded):
+def _emit(sim, directory: Path, *, float32: bool, recorded, optimize: str = "speed"):
     return emit_flight_software(
         sim.flight_software,
         directory,
         measurements=measurement_signals(sim.sensors),
         initial_state=scenario_initial_state(sim),
         float32=float32,
+        optimize=optimize,
         title="benchmark build",
         recorded=recorded,
     )
@@ -170,15 +171,16 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        for float32 in (False, True):
-            d = tmp / ("float32" if float32 else "double")
-            _emit(sim, d, float32=float32, recorded=recorded)
+        for optimize, float32 in (("speed", False), ("speed", True), ("size", False), ("size", True)):
+            d = tmp / f"{optimize}_{'float32' if float32 else 'double'}"
+            emitted = _emit(sim, d, float32=float32, recorded=recorded, optimize=optimize)
             ns = _time_steps(d, rows, args.reps)
             _, step, blocks = _sizes(d, "gcc", X86_CFLAGS)
-            label = "float32" if float32 else "double "
+            label = f"{'float32' if float32 else 'double '}, --optimize {optimize}"
             print(
                 f"x86-64 {label}: {ns['mix']:.0f} ns/step over the recorded ticks "
-                f"(full tick {ns['full']:.0f} ns, quiet tick {ns['quiet']:.0f} ns)"
+                f"(full tick {ns['full']:.0f} ns, quiet tick {ns['quiet']:.0f} ns); "
+                f"work {emitted.function.sz_w()} reals"
             )
             print(f"    step   adcs_fsw.o        {_fmt(step)}")
             print(f"    blocks adcs_fsw_blocks.o {_fmt(blocks)}")

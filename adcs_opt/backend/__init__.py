@@ -75,6 +75,32 @@ def hstack(*cols: Any):
     return np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
 
 
+def block(rows: Sequence[Sequence[Any]]):
+    """A matrix from a nested list of matrix blocks (``np.block`` / ``casadi.blockcat``)."""
+    if is_symbolic(*_flat(rows)):
+        return ca.blockcat([[_casadi(b) for b in r] for r in rows])
+    return np.block([[np.asarray(b, dtype=float) for b in r] for r in rows])
+
+
+def _casadi(a):
+    return a if isinstance(a, _CASADI_TYPES) else ca.DM(np.asarray(a, dtype=float))
+
+
+def take(A, index: Sequence[int], shape: tuple[int, int] | None = None):
+    """The entries of ``A`` at the column-major flat positions ``index``: a vector, or a matrix of
+    ``shape`` filled column by column.
+
+    No arithmetic: on SX and numpy the entries themselves; on MX one gather node (a loop over an
+    index table in generated C, where one statement per entry would be written otherwise).
+    """
+    idx = [int(i) for i in index]
+    if is_symbolic(A):
+        v = ca.vec(A)[idx]
+        return v if shape is None else ca.reshape(v, *shape)
+    v = np.asarray(A, dtype=float).ravel(order="F")[idx]
+    return v if shape is None else v.reshape(shape, order="F")
+
+
 def zeros(n: int, m: int | None = None, *, like: Any = None):
     """Zero vector ``(n,)`` / matrix ``(n, m)``; CasADi if ``like`` is symbolic."""
     if is_symbolic(like):

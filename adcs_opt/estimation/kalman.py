@@ -243,17 +243,27 @@ def n_sym(n: int) -> int:
 
 def pack_sym(P, n: int):
     """Upper triangle (row-major) of a symmetric matrix as a vector of ``n (n+1)/2`` elements."""
-    return bk.vec(*[P[i, j] for i in range(n) for j in range(i, n)])
+    return bk.take(P, [i + j * n for i in range(n) for j in range(i, n)])
 
 
-def unpack_sym(p, n: int):
-    """Inverse of :func:`pack_sym`."""
+def _packed_index(n: int) -> dict[tuple[int, int], int]:
     idx, k = {}, 0
     for i in range(n):
         for j in range(i, n):
             idx[(i, j)] = idx[(j, i)] = k
             k += 1
-    return bk.mat([[p[idx[(i, j)]] for j in range(n)] for i in range(n)])
+    return idx
+
+
+def unpack_sym(p, n: int):
+    """Inverse of :func:`pack_sym`."""
+    idx = _packed_index(n)
+    return bk.take(p, [idx[(i, j)] for j in range(n) for i in range(n)], (n, n))
+
+
+def mirror_upper(A, n: int):
+    """The symmetric matrix whose upper triangle is that of ``A`` (its lower triangle is not read)."""
+    return bk.take(A, [min(i, j) + max(i, j) * n for j in range(n) for i in range(n)], (n, n))
 
 
 def symmetrize(P):
@@ -263,21 +273,15 @@ def symmetrize(P):
 def joseph_update(P, K, H, R):
     """``(I - K H) P (I - K H)^T + K R K^T``, symmetric.
 
-    Associated as ``X = P - K (H P)``, then ``X - (X H^T) K^T + (K R) K^T`` on the upper triangle
-    (mirrored), so that on symbols the zeros of ``H`` (an attitude measurement does not see the bias)
-    drop out of the code: the Joseph form's value at a third of the operations of the 6 x 6 products.
+    Associated as ``X = P - K (H P)``, then ``X - (X H^T) K^T + (K R) K^T`` with the upper triangle
+    mirrored, so that on symbols the zeros of ``H`` (an attitude measurement does not see the bias)
+    and the unread lower triangle drop out of the code: the Joseph form's value at a third of the
+    operations of the 6 x 6 products. Matrix products throughout: loops when traced on MX.
     """
-    n, m = P.shape[0], R.shape[0]
+    n = P.shape[0]
     X = P - bk.matmul(K, bk.matmul(H, P))
-    XHt = bk.matmul(X, bk.transpose(H))
-    KR = bk.matmul(K, R)
-    rows = [[None] * n for _ in range(n)]
-    for i in range(n):
-        for j in range(i, n):
-            rows[i][j] = rows[j][i] = (
-                X[i, j] - sum(XHt[i, k] * K[j, k] for k in range(m)) + sum(KR[i, k] * K[j, k] for k in range(m))
-            )
-    return bk.mat(rows)
+    Y = X - bk.matmul(bk.matmul(X, bk.transpose(H)), bk.transpose(K)) + bk.matmul(bk.matmul(K, R), bk.transpose(K))
+    return mirror_upper(Y, n)
 
 
 def gated_gain(P, H, R, valid):

@@ -45,15 +45,6 @@ from adcs_opt.models.plant import Signal
 _SMALL_ANGLE = 1e-6  #: below this |omega| dt [rad] the series forms are used
 
 
-def _block(P11, P12, P21, P22):
-    rows = []
-    for i in range(3):
-        rows.append([P11[i, j] for j in range(3)] + [P12[i, j] for j in range(3)])
-    for i in range(3):
-        rows.append([P21[i, j] for j in range(3)] + [P22[i, j] for j in range(3)])
-    return bk.mat(rows)
-
-
 def quat_propagate(q, omega, dt):
     """``Omega_bar(omega) q``: exact propagation for a constant rate over ``dt`` (M&C eq. 6.60)."""
     w2 = bk.dot(omega, omega)
@@ -82,7 +73,7 @@ def error_transition(omega, dt):
     I3 = bk.eye(3)
     Phi11 = I3 - a1 * W + a2 * W2
     Phi12 = a2 * W - dt * I3 - a3 * W2
-    return _block(Phi11, Phi12, 0.0 * I3, I3)
+    return bk.block([[Phi11, Phi12], [0.0 * I3, I3]])
 
 
 @dataclass(frozen=True)
@@ -283,7 +274,7 @@ def _vector_skip(q, beta, p, b_meas, r_raw, sigma, v):
     return q / bk.norm(q), beta, p, bk.zeros(3, like=v)
 
 
-@bk.shared_function("mekf_quaternion_update")
+@bk.shared_function("mekf_quaternion_update", loops=True)
 def _quaternion_update(q, beta, p, q_m, v, *, R):
     """Star-tracker update: residual ``2 sgn vec(q_meas (x) q^-1)``, ``H = [I 0]``, then the reset."""
     dq = quat_mul(q_m, quat_conj(q))
@@ -309,7 +300,7 @@ def _vector_innovation_variance(q, p, r_raw, sigma):
     return diag_of(bk.matmul(H, bk.matmul(P, bk.transpose(H))) + R, 3)
 
 
-@bk.shared_function("mekf_vector_update")
+@bk.shared_function("mekf_vector_update", loops=True)
 def _vector_update(q, beta, p, b_meas, r_raw, sigma, v):
     """Vector update (M&C eq. 6.38-6.40): ``H = [[A(q) r x], 0]``, isotropic noise ``sigma``, then the reset."""
     b_hat, H, R, P = _vector_model(q, p, r_raw, sigma)
@@ -318,7 +309,7 @@ def _vector_update(q, beta, p, b_meas, r_raw, sigma, v):
     return q_new, beta_new, p_new, resid, var
 
 
-@bk.shared_function("mekf_propagate")
+@bk.shared_function("mekf_propagate", loops=True)
 def _propagate(x_post, omega_hat, *, dt, Q):
     """Exact quaternion transition, closed-form Phi, Farrenkopf Q over ``dt``."""
     q, beta = x_post[0:4], x_post[4:7]

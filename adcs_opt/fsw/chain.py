@@ -15,6 +15,7 @@ sensor outputs only, never the truth.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -244,13 +245,18 @@ class FlightSoftware:
         with bk.size_optimized():
             x_next, u, log_values = self.step(t, x, y)
         log_values = log_values if logs else ca.MX(0, 1)
-        f = ca.Function(name, [t, x, y], [x_next, u, log_values], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"])
+        f = ca.Function(
+            name, [t, x, y], [x_next, u, log_values], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"], {"cse": True}
+        )
         if f.has_free():
             raise FlightSoftwareError(f"flight software has free symbols: {f.get_free()}")
         return f
 
-    def block_functions(self) -> tuple[ca.Function, ...]:
+    def block_functions(self, *, optimize: str = "speed") -> tuple[ca.Function, ...]:
         """One Function per block, in chain order: each block callable on its own (the C export's entry points).
+
+        ``optimize="size"``: each block traced on MX inside :func:`adcs_opt.backend.size_optimized`, as
+        :meth:`function` composes the chain for code size (what a block costs in that build).
 
         ``adcs_fsw_<block>(t, x, <bus keys>) -> (x_next, <published keys>, <log signals>)``: the block's
         :meth:`~adcs_opt.fsw.block.FswBlock.step` on a symbolic bus of every key published before it
@@ -258,19 +264,21 @@ class FlightSoftware:
         its outputs depend on. Inputs and outputs are named by their bus keys (``x`` / ``x_next`` only for a
         block with states, logs ``log.<column prefix>``: ``log.est.q_BI``).
         """
+        if optimize not in OPTIMIZE:
+            raise FlightSoftwareError(f"optimize: got {optimize!r}; allowed: {', '.join(map(repr, OPTIMIZE))}")
+        S = ca.MX if optimize == "size" else ca.SX
         sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
         sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})
         functions = []
         for b in self.blocks:
-            t = ca.SX.sym("t")
-            x = ca.SX.sym("x", b.state_size)
-            bus = {k: ca.SX.sym(k, *shape) for k, shape in sizes.items()}
-            st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), fresh=self._fresh(t)), x)
-            outs = ([("x_next", ca.SX(st.x_next))] if b.state_size else []) + [
-                (k, ca.SX(v)) for k, v in st.publish.items()
-            ]
-            outs += [(f"log.{sig.name}", ca.SX(st.logs[s.name])) for s, sig in zip(b.logs, b.log_signals())]
-            expr = ca.vertcat(*[ca.vec(e) for _, e in outs]) if outs else ca.SX(0, 1)
+            t = S.sym("t")
+            x = S.sym("x", b.state_size)
+            bus = {k: S.sym(k, *shape) for k, shape in sizes.items()}
+            with bk.size_optimized() if optimize == "size" else contextlib.nullcontext():
+                st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), fresh=self._fresh(t)), x)
+            outs = ([("x_next", S(st.x_next))] if b.state_size else []) + [(k, S(v)) for k, v in st.publish.items()]
+            outs += [(f"log.{sig.name}", S(st.logs[s.name])) for s, sig in zip(b.logs, b.log_signals())]
+            expr = ca.vertcat(*[ca.vec(e) for _, e in outs]) if outs else S(0, 1)
             used = [k for k, v in bus.items() if ca.depends_on(expr, ca.vec(v))]
             ins = [("t", t)] + ([("x", x)] if b.state_size else []) + [(k, bus[k]) for k in used]
             f = ca.Function(
@@ -279,10 +287,11 @@ class FlightSoftware:
                 [v for _, v in outs],
                 [n for n, _ in ins],
                 [n for n, _ in outs],
-                {"allow_duplicate_io_names": True},  # a gating block republishes the meas.* keys it reads
+                # A gating block republishes the meas.* keys it reads.
+                {"allow_duplicate_io_names": True} | ({"cse": True} if optimize == "size" else {}),
             )
             if f.has_free():
                 raise FlightSoftwareError(f"block {b.name!r} has free symbols: {f.get_free()}")
             functions.append(f)
-            sizes.update({k: (ca.SX(v).size1(), ca.SX(v).size2()) for k, v in st.publish.items()})
+            sizes.update({k: (S(v).size1(), S(v).size2()) for k, v in st.publish.items()})
         return tuple(functions)
