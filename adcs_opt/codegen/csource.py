@@ -105,6 +105,7 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
     # Null-pointer tests on argument reads and result writes (every pointer is set by the wrappers).
     src = re.sub(r"\barg\[(\d+)\]\s*\?\s*arg\[\1\]\[(\d+)\]\s*:\s*0\b", r"arg[\1][\2]", src)
     src = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", r"\2", src)
+    src = re.sub(r"if \(res\[(\d+)\]\) (res\[\1\]\[\d+\] = |casadi_copy\([^;]*, res\[\1\](?:\+\d+)?\);)", r"\2", src)
     # ... and on the pointers handed down to calls: a null argument would stand for zeros (the zeros
     # table), but no caller passes one (the generated calls set every pointer to a buffer).
     src = re.sub(r"\barg\[(\d+)\]\s*\?\s*(arg\[\1\](?:\s*\+\s*\d+)?)\s*:\s*(?:0|casadi_zeros)\s*;", r"\2;", src)

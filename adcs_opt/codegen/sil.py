@@ -1,10 +1,11 @@
 """Software in the loop: the emitted C library in place of the Python flight software.
 
-:func:`sil_flight_software` emits the simulation's flight software (double), compiles its step into
-a shared library with the system compiler (``$CC``, else gcc/cc; cached by the sources' hash beside the
-simulator's compiled code) and returns a :class:`CFlightSoftware`: ``(t, x_fsw, y) -> (x_fsw_next, u,
-logs)`` through ``adcs_fsw_step`` and ctypes, the calling convention of the engine's flight-software
-Function on the reference path (:attr:`adcs_opt.sim.engine.Simulation.flight_software_library`).
+:func:`sil_flight_software` emits the simulation's flight software (double; ``optimize`` as the
+export's), compiles its step into a shared library with the system compiler (``$CC``, else gcc/cc;
+cached by the sources' hash beside the simulator's compiled code) and returns a
+:class:`CFlightSoftware`: ``(t, x_fsw, y) -> (x_fsw_next, u, logs)`` through ``adcs_fsw_step`` and
+ctypes, the calling convention of the engine's flight-software Function on the reference path
+(:attr:`adcs_opt.sim.engine.Simulation.flight_software_library`).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def _compiler() -> str:
     return cc
 
 
-def sil_flight_software(sim, *, cflags: str = "-std=c99 -O2") -> CFlightSoftware:
+def sil_flight_software(sim, *, cflags: str = "-std=c99 -O2", optimize: str = "speed") -> CFlightSoftware:
     """The simulation's flight software emitted, compiled (cached) and loaded (module docstring)."""
     from adcs_opt.sim.compile import cache_dir
 
@@ -87,6 +88,7 @@ def sil_flight_software(sim, *, cflags: str = "-std=c99 -O2") -> CFlightSoftware
             tmp,
             measurements=measurement_signals(sim.sensors),
             initial_state=scenario_initial_state(sim),
+            optimize=optimize,
             title="flight software in the loop",
         )
         src = Path(tmp, "adcs_fsw.c").read_bytes() + Path(tmp, "adcs_fsw.h").read_bytes()

@@ -1,4 +1,5 @@
-"""Shared fixtures: the shipped ORCASat flight software emitted once per session (double and float32),
+"""Shared fixtures: the shipped ORCASat flight software emitted once per session (double and float32,
+for speed and ``--optimize size``),
 built with the system gcc in strict C99 (``-std=c99 -Wall -Wextra -Werror -O2``, plus ``-fPIC`` so the
 same objects also load through ctypes), and the test inputs.
 
@@ -50,7 +51,7 @@ def recorded(orcasat_sim):
     return record_run(orcasat_sim, RECORD_S)
 
 
-def _emit(sim, recorded, directory, *, float32: bool) -> Emitted:
+def _emit(sim, recorded, directory, *, float32: bool, optimize: str = "speed") -> Emitted:
     fsw = sim.flight_software
     emitted = emit_flight_software(
         fsw,
@@ -58,6 +59,7 @@ def _emit(sim, recorded, directory, *, float32: bool) -> Emitted:
         measurements=measurement_signals(sim.sensors),
         initial_state=scenario_initial_state(sim),
         float32=float32,
+        optimize=optimize,
         title="orcasat test build",
         recorded=recorded,
     )
@@ -83,6 +85,18 @@ def double_build(orcasat_sim, recorded, tmp_path_factory):
 @pytest.fixture(scope="session")
 def float_build(orcasat_sim, recorded, tmp_path_factory):
     return _emit(orcasat_sim, recorded, tmp_path_factory.mktemp("fsw_float32"), float32=True)
+
+
+@pytest.fixture(scope="session")
+def size_double_build(orcasat_sim, recorded, tmp_path_factory):
+    """``--optimize size``, double."""
+    return _emit(orcasat_sim, recorded, tmp_path_factory.mktemp("fsw_size_double"), float32=False, optimize="size")
+
+
+@pytest.fixture(scope="session")
+def size_float_build(orcasat_sim, recorded, tmp_path_factory):
+    """``--optimize size``, float32."""
+    return _emit(orcasat_sim, recorded, tmp_path_factory.mktemp("fsw_size_float32"), float32=True, optimize="size")
 
 
 @dataclass

@@ -36,7 +36,7 @@ from adcs_opt.codegen.build import (
 )
 from adcs_opt.codegen.csource import MATH_FUNCTIONS, float32_source
 from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, scenario_initial_state
-from adcs_opt.fsw.block import BlockStep, FswBlock
+from adcs_opt.fsw.block import BlockStep, FlightSoftwareError, FswBlock
 from adcs_opt.fsw.chain import FlightSoftware
 
 
@@ -45,11 +45,14 @@ def _relative(c, p):
     return np.abs(c - p) / scale
 
 
-def test_double_step_equals_casadi_on_recorded_and_random_inputs(double_build, inputs):
-    fsw = double_build.sim.flight_software
+@pytest.mark.parametrize("build", ["double_build", "size_double_build"])
+def test_double_step_equals_casadi_on_recorded_and_random_inputs(build, inputs, request):
+    """Both compositions against CasADi's evaluation of the simulator's Function (measured: 0)."""
+    built = request.getfixturevalue(build)
+    fsw = built.sim.flight_software
     assert inputs.t.size >= 1300
     p = python_outputs(fsw, inputs.t, inputs.x, inputs.y)
-    c = c_outputs(double_build.library, inputs.t, inputs.x, inputs.y)
+    c = c_outputs(built.library, inputs.t, inputs.x, inputs.y)
     assert np.all(np.isfinite(p))
     err = _relative(c, p)
     worst = int(np.argmax(err.max(axis=0)))
@@ -59,13 +62,15 @@ def test_double_step_equals_casadi_on_recorded_and_random_inputs(double_build, i
     assert full.sum() > 100 and (~full).sum() > 100
 
 
-def test_float32_step_within_the_stated_bound(float_build, inputs):
-    fsw = float_build.sim.flight_software
+@pytest.mark.parametrize("build", ["float_build", "size_float_build"])
+def test_float32_step_within_the_stated_bound(build, inputs, request):
+    built = request.getfixturevalue(build)
+    fsw = built.sim.flight_software
     exact = np.abs(2.0 * inputs.t - np.round(2.0 * inputs.t)) < 1e-9
     t, x, y = np.round(2.0 * inputs.t[exact]) / 2.0, inputs.x[exact], inputs.y[exact]
     assert t.size >= 250
     p = python_outputs(fsw, t, x, y)
-    c = c_outputs(float_build.library, t, x, y)
+    c = c_outputs(built.library, t, x, y)
     names = output_names(fsw)
     err = _relative(c, p)
     worst = int(np.argmax(err.max(axis=0)))
@@ -79,10 +84,13 @@ def test_float32_step_within_the_stated_bound(float_build, inputs):
     assert err[:, u].max() < 1e-5
 
 
-def test_objects_call_no_allocator_and_float32_no_double_routine(double_build, float_build):
-    for b in (double_build, float_build):
+def test_objects_call_no_allocator_and_float32_no_double_routine(
+    double_build, float_build, size_double_build, size_float_build
+):
+    for b in (double_build, float_build, size_double_build, size_float_build):
         assert heap_symbols(b.built.objects) == set()
     assert double_routines(float_build.built.objects) == set()
+    assert double_routines(size_float_build.built.objects) == set()
     needed = set().union(*(undefined_symbols(o) for o in float_build.built.objects))
     assert needed & {m + "f" for m in MATH_FUNCTIONS}, needed  # the float versions are what is called
     # The double build does call double libm (the check detects it).
@@ -125,13 +133,39 @@ def test_cmake_builds_the_library_and_example(double_build, tmp_path):
 
 
 @pytest.mark.skipif(shutil.which(M4F_CC) is None, reason="arm-none-eabi-gcc is not installed")
-def test_cortex_m4f_float32_build(float_build, tmp_path):
-    d = tmp_path / "m4f"
-    shutil.copytree(float_build.emitted.out_dir, d)
-    built = build_library(d, cc=M4F_CC, cflags=M4F_CFLAGS)
-    assert heap_symbols(built.objects, cc=M4F_CC) == set()
-    assert double_routines(built.objects, cc=M4F_CC) == set()
-    assert section_sizes(built.objects[0], cc=M4F_CC).text > 0
+def test_cortex_m4f_float32_build(float_build, size_float_build, tmp_path):
+    text = {}
+    for name, b in (("speed", float_build), ("size", size_float_build)):
+        d = tmp_path / f"m4f_{name}"
+        shutil.copytree(b.emitted.out_dir, d)
+        built = build_library(d, cc=M4F_CC, cflags=M4F_CFLAGS)
+        assert heap_symbols(built.objects, cc=M4F_CC) == set()
+        assert double_routines(built.objects, cc=M4F_CC) == set()
+        text[name] = section_sizes(built.objects[0], cc=M4F_CC).text
+    # The size composition is what its name says (measured: 35 % smaller; figures in the benchmark).
+    assert 0 < text["size"] < 0.8 * text["speed"], text
+
+
+def test_size_composition_equals_the_simulators_function(orcasat_sim, recorded):
+    """``optimize="size"`` (MX, one program, looped kernels) against the simulator's SX Function, tick by
+    tick along a recorded run from the initial state: equal bit for bit."""
+    fsw = orcasat_sim.flight_software
+    speed, size = fsw.function(), fsw.function(optimize="size")
+    assert size.is_a("MXFunction") and not any(g.name().endswith("_quiet") for g in size.find_functions())
+    t, y, _ = recorded
+    xs = xz = scenario_initial_state(orcasat_sim)
+    for k in range(t.size):
+        a, b = speed(t[k], xs, y[k]), size(t[k], xz, y[k])
+        for u, v in zip(a, b):
+            np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+        xs, xz = np.asarray(a[0]).ravel(), np.asarray(b[0]).ravel()
+
+
+def test_an_unknown_composition_is_named(orcasat_sim):
+    with pytest.raises(FlightSoftwareError, match="optimize: got 'tiny'; allowed: 'speed', 'size'"):
+        orcasat_sim.flight_software.function(optimize="tiny")
+    with pytest.raises(FlightSoftwareError, match="optimize: got 'tiny'"):
+        orcasat_sim.flight_software.block_functions(optimize="tiny")
 
 
 def test_header_documents_every_signal_with_its_unit(double_build):

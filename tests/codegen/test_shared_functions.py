@@ -3,7 +3,8 @@
 * :func:`adcs_opt.backend.shared_function` on numbers runs the function as written; on symbols it is a
   never-inlined call whose value and derivatives equal the inlined expression's;
 * the MEKF's vector update is emitted once and called per sensor; the on-board IGRF is one degree and a
-  loop, bit-identical to the unrolled synthesis at every degree;
+  loop, bit-identical to the unrolled synthesis at every degree, and size-optimised one order mapped over
+  the orders inside that loop, bit-identical to it; ``bk.take`` / ``bk.block`` on symbols equal numpy;
 * the magnetic LQR's gain by its field polynomials and an LDL^T solve equals the Riccati formula;
 * :func:`adcs_opt.backend.branch` runs one of two callables (an ``if`` in the C, each body once).
 """
@@ -67,6 +68,39 @@ def test_onboard_igrf_loop_equals_the_unrolled_synthesis(degree):
         axis=1,
     )
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-18)
+
+
+@pytest.mark.parametrize("degree", [1, 2, 5, 10, 13])
+def test_onboard_igrf_mapped_over_the_orders_equals_the_fold(degree):
+    """Size-optimised: one order of the recursion traced on scalars and mapped (a loop in the degree
+    loop), its recursion coefficients computed from (n, m): equal to the fold bit for bit."""
+    r = ca.MX.sym("r", 3)
+    fold = ca.Function("fold", [r], [igrf_ecef(r, 2026.2, degree=degree)])
+    with bk.size_optimized():
+        mapped = ca.Function("mapped", [r], [igrf_ecef(r, 2026.2, degree=degree)])
+    assert not bk.optimizing_size()
+    assert any(g.name() == f"igrf_order_{degree}" for g in mapped.find_functions())
+    rng = np.random.default_rng(degree)
+    points = [np.array([0.0, 0.0, 6.9e6]), np.array([0.0, 0.0, -7.2e6])]
+    points += [rng.standard_normal(3) * 7.0e6 for _ in range(20)]
+    for p in points:
+        np.testing.assert_array_equal(np.asarray(mapped(p)), np.asarray(fold(p)))
+
+
+def test_take_and_block_equal_numpy_on_casadi_symbols():
+    A = np.arange(12.0).reshape(3, 4)
+    idx = [0, 4, 5, 11, 2]
+    S = ca.SX.sym("A", 3, 4)
+    for sym in (S, ca.MX.sym("A", 3, 4)):
+        f = ca.Function("f", [sym], [bk.take(sym, idx), bk.take(sym, idx[:4], (2, 2))])
+        v, m = f(A)
+        np.testing.assert_array_equal(np.asarray(v).ravel(), bk.take(A, idx))
+        np.testing.assert_array_equal(np.asarray(m), bk.take(A, idx[:4], (2, 2)))
+    np.testing.assert_array_equal(bk.take(A, idx), A.ravel(order="F")[idx])
+    blocks = [[np.eye(2), np.ones((2, 1))], [np.zeros((1, 2)), 3.0 * np.ones((1, 1))]]
+    X = ca.SX.sym("x")
+    sym = bk.block([[X * np.eye(2), np.ones((2, 1))], [np.zeros((1, 2)), 3.0 * np.ones((1, 1))]])
+    np.testing.assert_array_equal(np.asarray(ca.Function("b", [X], [sym])(1.0)), bk.block(blocks))
 
 
 def test_solve_spd_equals_numpy_and_drops_structural_zeros():

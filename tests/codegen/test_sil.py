@@ -40,6 +40,25 @@ def test_sil_trajectory_equals_the_default_run(orcasat_sim):
     _assert_rows_equal(sil.rows, default.rows, default.columns)
 
 
+def test_sil_of_the_size_composition_equals_the_default_run(orcasat_sim):
+    default = run(orcasat_sim, duration_s=SPAN_S)
+    library = sil_flight_software(orcasat_sim, optimize="size")
+    sil = run(dataclasses.replace(orcasat_sim, flight_software_library=library), duration_s=SPAN_S)
+    assert sil.error is None and sil.engine == "reference"
+    _assert_rows_equal(sil.rows, default.rows, default.columns)
+
+
+def test_codegen_optimize_size_from_the_command_line(tmp_path, capsys):
+    out = tmp_path / "fsw"
+    assert main(["codegen", "orcasat", "--out", str(out), "--record", "0", "--float32", "--optimize", "size"]) == 0
+    assert "(float32, optimized for size)" in capsys.readouterr().out
+    assert "#define ADCS_FSW_OPTIMIZE_SIZE 1" in (out / "adcs_fsw.h").read_text()
+    assert "--optimize size" in (out / "README.md").read_text()
+    with pytest.raises(SystemExit) as exc:
+        main(["codegen", "orcasat", "--out", str(out), "--optimize", "tiny"])
+    assert exc.value.code == 2 and "--optimize" in capsys.readouterr().err
+
+
 def test_cli_codegen_then_simulate_with_the_c_flight_software(tmp_path, capsys):
     out = tmp_path / "fsw"
     assert main(["codegen", "orcasat", "--out", str(out), "--record", "2"]) == 0

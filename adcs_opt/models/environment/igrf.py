@@ -352,42 +352,47 @@ def _synthesis_mapped(N: int, table: np.ndarray):
 
     Accumulator: the orders' state ``S`` (8 x (N + 1), column m: P, dP, R of degrees n-1 and n-2,
     cos/sin m phi) stacked column by column, then B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta, a/r
-    and the degree n - 1. The table column of a degree is reordered to order-major (a1, a2, g, h of
-    each order, then k_n, n + 1).
+    and the degree n - 1. The table column of a degree holds g, h of each order, then k_n, n + 1.
     """
     import casadi as ca
 
     M = N + 1
     scal = [ca.SX.sym(k) for k in ("P1", "dP1", "R1", "P2", "dP2", "R2", "P1_", "dP1_", "R1_", "cm", "sm")]
-    coef = [ca.SX.sym(k) for k in ("a1", "a2", "gn", "hn", "m")]
+    gn, hn, m = (ca.SX.sym(k) for k in ("gn", "hn", "m"))
     glob = [ca.SX.sym(k) for k in ("ct", "st", "k_n", "n_deg")]
-    ct, st, k_n, n_deg = glob
-    diag = ca.if_else(coef[4] == n_deg, 1.0, 0.0)
-    first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
-    out = _order_terms(*scal, *coef[:4], coef[4], diag, ct, st, k_n, first)
+    ct, st, k_n, n = glob
+    # The recursion coefficients from (n, m) as :func:`_recursion_table` computes them (the same
+    # operations, so the same values in double), rather than two more table entries per term.
+    below = m < n
+    den = ca.sqrt(ca.if_else(below, n * n - m * m, 1.0))
+    a1 = ca.if_else(below, (2.0 * n - 1.0) / den, 0.0)
+    a2 = ca.if_else(below, ca.sqrt(ca.if_else(below, ca.fmax((n - 1.0) * (n - 1.0) - m * m, 0.0), 0.0)) / den, 0.0)
+    diag = ca.if_else(m == n, 1.0, 0.0)
+    first = ca.if_else(n == 1.0, 1.0, 0.0)
+    out = _order_terms(*scal, a1, a2, gn, hn, m, diag, ct, st, k_n, first)
     order = ca.Function(
         f"igrf_order_{N}",
-        [ca.vertcat(*scal), ca.vertcat(*coef), ca.vertcat(*glob)],
+        [ca.vertcat(*scal), ca.vertcat(gn, hn, m), ca.vertcat(*glob)],
         [ca.vertcat(*out[:3]), ca.vertcat(*out[3:])],
         {"cse": True},
     )
     orders = order.map(M, "serial")
 
     x = ca.MX.sym("x", 8 * M + 8)
-    row = ca.MX.sym("row", 4 * M + 2)
+    row = ca.MX.sym("row", 2 * M + 2)
     S = ca.reshape(x[0 : 8 * M], 8, M)
     B_r, B_t, B_p, ar_pow, ct_, st_, ar, n_prev = ca.vertsplit(x[8 * M :])
     n_deg_ = n_prev + 1.0
     shifted = ca.horzcat(ca.MX.zeros(3, 1), S[0:3, 0 : M - 1])  # degree n-1 at order m - 1
     inputs = ca.vertcat(S[0:6, :], shifted, S[6:8, :])
-    coefs = ca.vertcat(ca.reshape(row[0 : 4 * M], 4, M), ca.DM(np.arange(M, dtype=float)).T)
-    P_new, terms = orders(inputs, coefs, ca.vertcat(ct_, st_, row[4 * M], n_deg_))
+    coefs = ca.vertcat(ca.reshape(row[0 : 2 * M], 2, M), ca.DM(np.arange(M, dtype=float)).T)
+    P_new, terms = orders(inputs, coefs, ca.vertcat(ct_, st_, row[2 * M], n_deg_))
     sums = ca.mtimes(terms, ca.DM.ones(M, 1))  # in order m = 0..N, as the sums above
     ar_pow = ar_pow * ar
     S_next = ca.vertcat(P_new, S[0:3, :], S[6:8, :])
     x_next = ca.vertcat(
         ca.reshape(S_next, 8 * M, 1),
-        B_r + row[4 * M + 1] * ar_pow * sums[0],
+        B_r + row[2 * M + 1] * ar_pow * sums[0],
         B_t - ar_pow * sums[1],
         B_p + ar_pow * sums[2],
         ar_pow,
@@ -407,7 +412,8 @@ def _synthesis_mapped(N: int, table: np.ndarray):
     x0 = ca.vertcat(*cols, 0.0, 0.0, 0.0, a_r * a_r, c_t, s_t_, a_r, 0.0)
     start = ca.Function(f"igrf_start_loops_{N}", [r, c_t, s_t_, c_p, s_p_], [x0])
 
-    order_major = np.vstack([table[: 4 * M].reshape(4, M, -1).transpose(1, 0, 2).reshape(4 * M, -1), table[4 * M :]])
+    gh = table[2 * M : 4 * M]  # g_n, h_n of each degree, reordered order-major (g, h of each order)
+    order_major = np.vstack([gh.reshape(2, M, -1).transpose(1, 0, 2).reshape(2 * M, -1), table[4 * M :]])
     ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
     x_final = degree_step.fold(N)(start(*ins), ca.DM(order_major))
     return ca.Function(
