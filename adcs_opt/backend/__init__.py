@@ -386,6 +386,31 @@ def shared_function(name: str, *, loops: bool = False):
     return decorate
 
 
+def scalar_kernel(name: str):
+    """Decorator: scalar code that the size-optimised composition calls as one SX Function.
+
+    On MX symbols inside :func:`size_optimized` the function is traced once per argument shape on SX
+    and called (its body straight-line register code, its arguments passed as pointers), where MX
+    would write one node, and a copy loop, per scalar operation. Everywhere else (numbers, SX, the
+    simulator's composition) it runs inline as written. The same operations either way.
+    """
+
+    def decorate(fn):
+        shared = shared_function(name)(fn)
+
+        def wrapper(*args, **constants):
+            if optimizing_size() and any(isinstance(a, ca.MX) for a in args):
+                return shared(*args, **constants)
+            return fn(*args, **constants)
+
+        wrapper.__name__ = fn.__name__
+        wrapper.__doc__ = fn.__doc__
+        wrapper.__wrapped__ = fn
+        return wrapper
+
+    return decorate
+
+
 #: Traced branches: (name, if_true, if_false, shapes) -> (Function, single output). Bounded: the
 #: callables may be bound methods of blocks of many built simulations in one process.
 _BRANCHES: dict = {}
@@ -463,3 +488,7 @@ def _shape_of(a) -> tuple[int, int]:
     if arr.ndim > 2:
         raise ValueError(f"shared functions take vectors or matrices; got shape {arr.shape}")
     return (arr.shape[0], 1) if arr.ndim == 1 else ((1, 1) if arr.ndim == 0 else arr.shape)
+
+
+# Defined above the decorators; scalar code that size-optimised MX calls as SX.
+solve_spd = scalar_kernel("solve_spd")(solve_spd)

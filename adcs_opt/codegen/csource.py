@@ -102,10 +102,25 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
         src,
         flags=re.M,
     )
-    # Null-pointer tests on argument reads and result writes (every pointer is set by the wrappers).
+    # Null-pointer tests on argument reads and result writes: dropped where every pointer is a buffer
+    # (the wrappers pass them all; a call passes a null result for an output nobody reads, so those
+    # keep their test: :func:`_results_maybe_null`).
     src = re.sub(r"\barg\[(\d+)\]\s*\?\s*arg\[\1\]\[(\d+)\]\s*:\s*0\b", r"arg[\1][\2]", src)
-    src = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", r"\2", src)
-    src = re.sub(r"if \(res\[(\d+)\]\) (res\[\1\]\[\d+\] = |casadi_copy\([^;]*, res\[\1\](?:\+\d+)?\);)", r"\2", src)
+    maybe_null = _results_maybe_null(src)
+
+    def drop_result_tests(m: re.Match) -> str:
+        keep = maybe_null.get(m.group(1), set())
+
+        def drop(t: re.Match) -> str:
+            return t.group(0) if (_ALL in keep or int(t.group(1)) in keep) else t.group(2)
+
+        body = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", drop, m.group(2))
+        body = re.sub(
+            r"if \(res\[(\d+)\]\) (res\[\1\]\[\d+\] = |casadi_copy\([^;]*, res\[\1\](?:\+\d+)?\);)", drop, body
+        )
+        return m.group(0)[: m.start(2) - m.start(0)] + body + m.group(0)[m.end(2) - m.start(0) :]
+
+    src = _FUNCTION.sub(drop_result_tests, src)
     # ... and on the pointers handed down to calls: a null argument would stand for zeros (the zeros
     # table), but no caller passes one (the generated calls set every pointer to a buffer).
     src = re.sub(r"\barg\[(\d+)\]\s*\?\s*(arg\[\1\](?:\s*\+\s*\d+)?)\s*:\s*(?:0|casadi_zeros)\s*;", r"\2;", src)
@@ -118,6 +133,59 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
     if float32:
         src = float32_source(src)
     return src
+
+
+_FUNCTION = re.compile(rf"^static int (\w+){re.escape(_SIGNATURE)} ?\{{\n(.*?)^\}}", re.M | re.S)
+_STATEMENT = re.compile(
+    r"\b(?P<call>casadi_f\d+)\(arg\d*(?:\+\d+)?, (?P<rbase>res\d*)(?:\+(?P<roff>\d+))?,"
+    r"|\b(?P<base>res\d*)\[(?P<idx>\d+)\]\s*=\s*(?P<value>[^;=]+);"
+)
+_FORWARD = re.compile(r"^\s*res\[(\d+)\]")
+_ALL = -1  #: every result of the function may be null
+
+
+def _results_maybe_null(src: str) -> dict[str, set[int]]:
+    """Per generated function, the indices of its results a caller may pass as null.
+
+    MX code passes ``res1[k]=0`` for an output nobody reads, and a Switch hands its own ``res`` to the
+    case taken; an SX call sets ``res[N+k]`` to a buffer before the call. Propagated over the calls to
+    a fixed point; a result pointer the scan cannot classify counts as maybe null (the test is kept).
+    """
+    calls = []  # (caller, callee, {callee index: ("null" | "buffer" | ("forward", caller index))}, passes res)
+    for m in _FUNCTION.finditer(src):
+        caller, assigned = m.group(1), {}
+        for st in _STATEMENT.finditer(m.group(2)):
+            if st.group("call") is None:
+                v = st.group("value").strip()
+                fwd = _FORWARD.match(v)
+                kind = "null" if v == "0" else ("forward", int(fwd.group(1))) if fwd else "buffer"
+                assigned[(st.group("base"), int(st.group("idx")))] = kind
+                continue
+            base, off = st.group("rbase"), st.group("roff")
+            if base == "res" and off is None:
+                calls.append((caller, st.group("call"), None))  # the caller's own results, as they are
+                continue
+            off = int(off or 0)
+            mapping = {k - off: v for (b, k), v in assigned.items() if b == base and k >= off}
+            calls.append((caller, st.group("call"), mapping))
+    null: dict[str, set[int]] = {}
+    changed = True
+    while changed:
+        changed = False
+        for caller, callee, mapping in calls:
+            mine = null.get(caller, set())
+            if mapping is None:
+                add = set(mine)
+            else:
+                add = {
+                    k for k, v in mapping.items() if v == "null" or (v != "buffer" and (_ALL in mine or v[1] in mine))
+                }
+                if not mapping:
+                    add = {_ALL}
+            if not add <= null.setdefault(callee, set()):
+                null[callee] |= add
+                changed = True
+    return null
 
 
 def _float_literal(match: re.Match) -> str:

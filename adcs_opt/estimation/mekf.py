@@ -45,6 +45,7 @@ from adcs_opt.models.plant import Signal
 _SMALL_ANGLE = 1e-6  #: below this |omega| dt [rad] the series forms are used
 
 
+@bk.scalar_kernel("quat_propagate")
 def quat_propagate(q, omega, dt):
     """``Omega_bar(omega) q``: exact propagation for a constant rate over ``dt`` (M&C eq. 6.60)."""
     w2 = bk.dot(omega, omega)
@@ -58,6 +59,7 @@ def quat_propagate(q, omega, dt):
     return q_next / bk.norm(q_next)
 
 
+@bk.scalar_kernel("error_transition")
 def error_transition(omega, dt):
     """6 x 6 error-state transition ``Phi`` of M&C eq. 6.83 with small-angle series guards."""
     W = bk.skew(omega)
@@ -236,6 +238,7 @@ def _hashable(M) -> tuple:
     return tuple(map(tuple, np.atleast_2d(np.asarray(M, float))))
 
 
+@bk.scalar_kernel("reset")
 def _reset(q, dx):
     """Multiplicative reset ``q+ = normalise(q + 1/2 Xi(q) dtheta)`` (M&C eq. 6.58, brute force normalisation)."""
     dth = bk.vec(dx[0], dx[1], dx[2])

@@ -23,12 +23,31 @@ import casadi as ca
 import numpy as np
 
 from adcs_opt import backend as bk
-from adcs_opt.fsw.block import STAGES, FlightSoftwareError, FswBlock, FswContext, FswInitialConditions
+from adcs_opt.fsw.block import (
+    STAGES,
+    BlockStep,
+    FlightSoftwareError,
+    FswBlock,
+    FswContext,
+    FswInitialConditions,
+)
 from adcs_opt.fsw.sensing import any_fresh
 from adcs_opt.models.plant import Signal
 
 #: How :meth:`FlightSoftware.function` composes the chain: for run time (the simulator) or code size.
 OPTIMIZE = ("speed", "size")
+
+
+def _call_block(b: FswBlock, f: ca.Function, ctx: FswContext, x) -> BlockStep:
+    """``b``'s step as a call of its Function ``f`` (:meth:`FlightSoftware.block_functions` layout:
+    inputs ``t``, ``x``, bus keys; outputs ``x_next``, published keys, ``log.<signal>``)."""
+    args = [ctx.t if n == "t" else x if n == "x" else ctx.get(n, reader=b.name) for n in f.name_in()]
+    outs = f.call(args)
+    names = f.name_out()
+    pub = {n: v for n, v in zip(names, outs) if n != "x_next" and not n.startswith("log.")}
+    by_name = dict(zip(names, outs))
+    logs = {s.name: by_name[f"log.{sig.name}"] for s, sig in zip(b.logs, b.log_signals())}
+    return BlockStep(x_next=by_name.get("x_next"), publish=pub, logs=logs)
 
 
 def _size(signals) -> int:
@@ -123,11 +142,13 @@ class FlightSoftware:
             parts.append(x0)
         return np.concatenate(parts)
 
-    def step(self, t, x_fsw, y, *, fresh=None):
+    def step(self, t, x_fsw, y, *, fresh=None, block_calls: dict[str, ca.Function] | None = None):
         """``(x_fsw_next, u_cmd, logs)`` as expressions (numpy or CasADi) of one tick.
 
         ``fresh`` fixes :attr:`FswContext.fresh` (1.0 / 0.0: the variant of the ticks with / without a
         fresh gated sample, whose branches on it are decided when the code is built); None: from ``t``.
+        ``block_calls``: blocks run as a call of their Function (:meth:`block_functions`) instead of
+        their step's expressions (the same values).
         """
         bus = {}
         i = 0
@@ -143,7 +164,11 @@ class FlightSoftware:
         for b in self.blocks:
             xb = x_fsw[i : i + b.state_size]
             i += b.state_size
-            st = b.step(ctx, xb)
+            st = (
+                _call_block(b, block_calls[b.name], ctx, xb)
+                if block_calls and b.name in block_calls
+                else b.step(ctx, xb)
+            )
             for k in st.publish:
                 if k in bus and not k.startswith("meas."):
                     raise FlightSoftwareError(f"block {b.name!r} publishes {k!r}, which an earlier block published")
@@ -233,17 +258,26 @@ class FlightSoftware:
         """The chain traced once on MX symbols, inside :func:`adcs_opt.backend.size_optimized`.
 
         One program instead of the fresh and quiet SX ticks: every branch on freshness runs at run time.
-        Between the shared sub-Functions the values stay in the work array (a call passes pointers to
-        them; an SX call node copies each element in and out), and the sub-Functions that declare a
-        looped form (``shared_function(..., loops=True)``) are traced on MX, so that their matrix
-        products and index gathers are C loops. The operations and their order are the SX chain's: the
-        values are equal (tested bit for bit on a recorded run).
+        Between calls the values stay in the work array (an MX call passes pointers to them; an SX call
+        node copies each element in and out). A block whose code is all scalar (its SX Function calls
+        nothing) is one call of that Function: straight-line register code, where MX would write a node
+        and a copy loop per operation. The other blocks (those that call shared sub-Functions and
+        branches) are traced on MX; in them the sub-Functions that declare a looped form
+        (``shared_function(..., loops=True)``) are traced on MX too, so that their matrix products and
+        index gathers are C loops, and scalar kernels (:func:`adcs_opt.backend.scalar_kernel`) are SX
+        calls. The operations and their order are the SX chain's: the values are equal (tested bit for
+        bit on a recorded run).
         """
         t = ca.MX.sym("t")
         x = ca.MX.sym("x_fsw", self.n_states)
         y = ca.MX.sym("y", self.n_measurements)
+        scalar_blocks = {
+            b.name: f
+            for b, f in zip(self.blocks, self.block_functions())
+            if not any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions()))
+        }
         with bk.size_optimized():
-            x_next, u, log_values = self.step(t, x, y)
+            x_next, u, log_values = self.step(t, x, y, block_calls=scalar_blocks)
         log_values = log_values if logs else ca.MX(0, 1)
         f = ca.Function(
             name, [t, x, y], [x_next, u, log_values], ["t", "x_fsw", "y"], ["x_fsw_next", "u", "logs"], {"cse": True}

@@ -120,6 +120,7 @@ def quat_kinematics(q_BI, omega_BI_B):
     )
 
 
+@bk.scalar_kernel("quat_to_dcm")
 def quat_to_dcm(q):
     """Attitude matrix ``A(q) = (q4^2 - |q1:3|^2) I - 2 q4 [q1:3 x] + 2 q1:3 q1:3^T`` (M&C eq. 2.125).
 

@@ -34,7 +34,7 @@ from adcs_opt.codegen.build import (
     section_sizes,
     undefined_symbols,
 )
-from adcs_opt.codegen.csource import MATH_FUNCTIONS, float32_source
+from adcs_opt.codegen.csource import MATH_FUNCTIONS, _results_maybe_null, float32_source, lean_source
 from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, scenario_initial_state
 from adcs_opt.fsw.block import BlockStep, FlightSoftwareError, FswBlock
 from adcs_opt.fsw.chain import FlightSoftware
@@ -159,6 +159,46 @@ def test_size_composition_equals_the_simulators_function(orcasat_sim, recorded):
         for u, v in zip(a, b):
             np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
         xs, xz = np.asarray(a[0]).ravel(), np.asarray(b[0]).ravel()
+
+
+def _sanitizers_work(tmp_path) -> bool:
+    probe = tmp_path / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    flags = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+    built = subprocess.run(["gcc", *flags, str(probe), "-o", str(tmp_path / "probe")], capture_output=True)
+    return built.returncode == 0
+
+
+@pytest.mark.parametrize("build", ["double_build", "size_double_build"])
+def test_recorded_run_under_address_and_undefined_behaviour_sanitizers(build, request, tmp_path):
+    """No null or out-of-bounds access on the recorded ticks: a call passes a null result pointer for an
+    output nobody reads, so a write without its test would be undefined behaviour, which an optimiser
+    may turn into deleted code rather than a crash."""
+    if not _sanitizers_work(tmp_path):
+        pytest.skip("gcc cannot link the address/undefined-behaviour sanitizers here")
+    d = tmp_path / "asan"
+    shutil.copytree(request.getfixturevalue(build).emitted.out_dir, d)
+    cflags = "-std=c99 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all"
+    make = subprocess.run(
+        ["make", "CC=gcc", f"CFLAGS={cflags}", f"LDFLAGS={cflags}", "run"], cwd=d, capture_output=True, text=True
+    )
+    assert make.returncode == 0, make.stdout[-2000:] + make.stderr[-2000:]
+    assert "max relative difference 0.000e+00" in make.stdout
+
+
+def test_result_pointers_a_call_may_pass_null_keep_their_test():
+    src = (
+        "static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+        "  if (res[0]!=0) res[0][0]=a0;\n  if (res[1]!=0) res[1][0]=a1;\n  return 0;\n}\n"
+        "static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+        "  return casadi_f1(arg, res, iw, w, 0);\n}\n"
+        "static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+        "  casadi_real **res1=res+3;\n  res1[0]=w+2;\n  res1[1]=0;\n"
+        "  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;\n  return 0;\n}\n"
+    )
+    assert _results_maybe_null(src) == {"casadi_f2": {1}, "casadi_f1": {1}}
+    lean = lean_source(src, [])
+    assert "  res[0][0]=a0;" in lean and "if (res[1]!=0) res[1][0]=a1;" in lean
 
 
 def test_an_unknown_composition_is_named(orcasat_sim):
