@@ -4,15 +4,17 @@ Run: ``python benchmarks/bench_codegen.py [scenario] [--reps N]`` (default orcas
 
 Prints, on this machine:
 
-* ns per ``adcs_fsw_step`` on x86-64 (gcc -O2, double and float32) over the recorded ticks of a 10 s
-  run (the real mix: a full tick when a sensor sample is fresh, the quiet tick between), and the full
-  and quiet ticks apart;
+* ns per ``adcs_fsw_step`` on x86-64 (gcc -O2, double and float32, ``--optimize speed`` and ``size``)
+  over the recorded ticks of a 10 s run (the real mix: a full tick when a sensor sample is fresh, the
+  quiet tick between), and the full and quiet ticks apart;
 * ``size`` text / data / bss of the step object (``adcs_fsw.o``) and of the block entry points
   (``adcs_fsw_blocks.o``), x86-64 -O2 and, with gcc-arm-none-eabi, the Cortex-M4F (-mcpu=cortex-m4 -mthumb
   -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os) float32 and double builds, with the double-precision
   routines each M4F build calls (``nm``);
 * the size lever: CasADi's C as generated vs the lean rewrite (:mod:`adcs_opt.codegen.csource`);
-* what dominates: each block's Function alone (operations, M4F float32 text).
+* what dominates: each block's Function alone (M4F float32 text, speed and size), the blocks of the
+  target's wording (MEKF + LQR + magnetorquer allocation + modes) compiled together, and the size
+  build's largest functions (``-fno-inline``).
 """
 
 from __future__ import annotations
@@ -151,6 +153,51 @@ def _raw_object(fn, directory: Path, *, cc: str, cflags: str, real: str, lean: b
     return section_sizes(obj, cc=cc).text, double_routines([obj], cc=cc)
 
 
+def _m4f_float_text(fn, directory: Path) -> int:
+    return _raw_object(fn, directory, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=True, float32=True)[0]
+
+
+#: The blocks of the footprint target's wording (MEKF + LQR + magnetorquer allocation + modes).
+SCOPE_CLASSES = ("FilterBlock", "MagneticLQR", "MagnetorquerAllocation", "ModeManager")
+
+
+def _together(functions, directory: Path, *, cc: str, cflags: str, tag: str) -> int:
+    """Text of several Functions emitted into one lean float32 unit (shared helpers and sub-Functions once)."""
+    names = [g.name() for g in functions]
+    src = lean_source(casadi_source(functions, name=f"scope_{tag}", real="float", verbose=False), names, float32=True)
+    for n in names:
+        src += f"\nint use_{n}(const casadi_real **a, casadi_real **r, casadi_int *iw, casadi_real *w) "
+        src += f"{{ return {n}_casadi(a, r, iw, w, 0); }}\n"
+    path = directory / f"scope_{tag}.c"
+    path.write_text(src)
+    obj = path.with_suffix(".o")
+    subprocess.run([cc, *cflags.split(), "-c", str(path), "-o", str(obj)], check=True, capture_output=True)
+    return section_sizes(obj, cc=cc).text
+
+
+def _by_function(directory: Path, cc: str, cflags: str) -> list[tuple[int, str, str]]:
+    """``(bytes, symbol, CasADi Function)`` of the emitted step built with -fno-inline, largest first."""
+    obj = directory / "by_function.o"
+    subprocess.run(
+        [cc, *cflags.split(), "-fno-inline", "-c", str(directory / "adcs_fsw.c"), "-o", str(obj)],
+        check=True,
+        capture_output=True,
+    )
+    nm = cc.replace("gcc", "nm") if cc.endswith("gcc") else "nm"
+    out = subprocess.run([nm, "--size-sort", "-S", str(obj)], capture_output=True, text=True, check=True).stdout
+    lines = (directory / "adcs_fsw.c").read_text().splitlines()
+    what = {}
+    for i, line in enumerate(lines):
+        if line.startswith("static int casadi_f") and i > 0:
+            what["adcs_fsw_" + line.split()[2].split("(")[0].removeprefix("casadi_")] = lines[i - 1][3:].split(":")[0]
+    rows = []
+    for line in out.splitlines():
+        _, size, _, sym = line.split()
+        base = sym.split(".")[0]
+        rows.append((int(size, 16), base, what.get(base, "(table)" if base[9:10] in "csxz" else "")))
+    return sorted(rows, reverse=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", nargs="?", default="orcasat")
@@ -201,10 +248,26 @@ def main() -> None:
             print(f"  CasADi as generated, double:                     {raw_d:>7,}  double routines {len(dd)}")
             print(f"  CasADi as generated, casadi_real=float:          {raw_f:>7,}  double routines {sorted(df)}")
             print(f"  lean rewrite + float literals and libm (emitted): {lean_f:>7,}  double routines {sorted(dl)}")
-            print("What dominates (each block's Function alone, float32, Cortex-M4F -Os):")
-            for b, g in zip(fsw.blocks, fsw.block_functions()):
-                text, _ = _raw_object(g, tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=True, float32=True)
-                print(f"  {b.name:<14} {type(b).__name__:<22} {g.n_instructions():>6,} operations  text {text:>7,}")
+            print("What dominates (each block's Function alone, float32, Cortex-M4F -Os; text speed / size):")
+            per_form = {o: fsw.block_functions(optimize=o) for o in ("speed", "size")}
+            for k, b in enumerate(fsw.blocks):
+                texts = [
+                    _raw_object(
+                        per_form[o][k], tmp, cc=M4F_CC, cflags=M4F_DOUBLE, real="float", lean=True, float32=True
+                    )[0]
+                    for o in ("speed", "size")
+                ]
+                print(f"  {b.name:<14} {type(b).__name__:<22} text {texts[0]:>7,} / {texts[1]:>7,}")
+            scope = [k for k, b in enumerate(fsw.blocks) if type(b).__name__ in SCOPE_CLASSES]
+            names = [fsw.blocks[k].name for k in scope]
+            for o in ("speed", "size"):
+                text = _together([per_form[o][k] for k in scope], tmp, cc=M4F_CC, cflags=M4F_DOUBLE, tag=o)
+                print(
+                    f"  MEKF + LQR + magnetorquer allocation + modes ({', '.join(names)}) together, {o}: text {text:,}"
+                )
+            print("By function, --optimize size, float32, Cortex-M4F -Os -fno-inline (bytes; 15 largest):")
+            for size, name, what in _by_function(tmp / "size_float32", M4F_CC, M4F_DOUBLE)[:15]:
+                print(f"  {size:>6,}  {name:<22} {what}")
         else:
             print("(arm-none-eabi-gcc not installed: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)")
 

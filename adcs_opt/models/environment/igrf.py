@@ -347,20 +347,20 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
 
 
 def _synthesis_mapped(N: int, table: np.ndarray):
-    """The synthesis for code size: :func:`_order_terms` traced on scalars, mapped over the orders
-    (an MX degree step folded over the degrees: two nested C loops).
+    """The synthesis for code size: :func:`_order_terms` traced on scalars and mapped over the orders
+    (a C loop inside the fold over the degrees).
 
-    Accumulator: the orders' state ``S`` (8 x (N + 1), column m: P, dP, R of degrees n-1 and n-2,
-    cos/sin m phi) stacked column by column, then B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta, a/r
-    and the degree n - 1. The table column of a degree holds g, h of each order, then k_n, n + 1.
+    Accumulator of the degrees: the orders' state ``S`` (8 x (N + 1), column m: P, dP, R of degrees
+    n-1 and n-2, cos/sin m phi, contiguous per order, so that the map reads and writes it in place)
+    stacked column by column, then B_r, B_theta, B_phi, (a/r)^(n+2), cos/sin theta, a/r and the degree
+    n - 1. The table column of a degree holds g, h of each order, then k_n, n + 1.
     """
     import casadi as ca
 
     M = N + 1
-    scal = [ca.SX.sym(k) for k in ("P1", "dP1", "R1", "P2", "dP2", "R2", "P1_", "dP1_", "R1_", "cm", "sm")]
-    gn, hn, m = (ca.SX.sym(k) for k in ("gn", "hn", "m"))
-    glob = [ca.SX.sym(k) for k in ("ct", "st", "k_n", "n_deg")]
-    ct, st, k_n, n = glob
+    col, prev, gh, m = ca.SX.sym("col", 8), ca.SX.sym("prev", 8), ca.SX.sym("gh", 2), ca.SX.sym("m")
+    ct, st, k_n, n = ca.vertsplit(ca.SX.sym("glob", 4))
+    glob = ca.vertcat(ct, st, k_n, n)
     # The recursion coefficients from (n, m) as :func:`_recursion_table` computes them (the same
     # operations, so the same values in double), rather than two more table entries per term.
     below = m < n
@@ -369,11 +369,26 @@ def _synthesis_mapped(N: int, table: np.ndarray):
     a2 = ca.if_else(below, ca.sqrt(ca.if_else(below, ca.fmax((n - 1.0) * (n - 1.0) - m * m, 0.0), 0.0)) / den, 0.0)
     diag = ca.if_else(m == n, 1.0, 0.0)
     first = ca.if_else(n == 1.0, 1.0, 0.0)
-    out = _order_terms(*scal, a1, a2, gn, hn, m, diag, ct, st, k_n, first)
+    P, dP, R, t_r, t_t, t_p = _order_terms(
+        *ca.vertsplit(col[0:6]),
+        *ca.vertsplit(prev[0:3]),
+        col[6],
+        col[7],
+        a1,
+        a2,
+        gh[0],
+        gh[1],
+        m,
+        diag,
+        ct,
+        st,
+        k_n,
+        first,
+    )
     order = ca.Function(
         f"igrf_order_{N}",
-        [ca.vertcat(*scal), ca.vertcat(gn, hn, m), ca.vertcat(*glob)],
-        [ca.vertcat(*out[:3]), ca.vertcat(*out[3:])],
+        [col, prev, gh, m, glob],
+        [ca.vertcat(P, dP, R, col[0:3], col[6:8]), ca.vertcat(t_r, t_t, t_p)],
         {"cse": True},
     )
     orders = order.map(M, "serial")
@@ -383,13 +398,13 @@ def _synthesis_mapped(N: int, table: np.ndarray):
     S = ca.reshape(x[0 : 8 * M], 8, M)
     B_r, B_t, B_p, ar_pow, ct_, st_, ar, n_prev = ca.vertsplit(x[8 * M :])
     n_deg_ = n_prev + 1.0
-    shifted = ca.horzcat(ca.MX.zeros(3, 1), S[0:3, 0 : M - 1])  # degree n-1 at order m - 1
-    inputs = ca.vertcat(S[0:6, :], shifted, S[6:8, :])
-    coefs = ca.vertcat(ca.reshape(row[0 : 2 * M], 2, M), ca.DM(np.arange(M, dtype=float)).T)
-    P_new, terms = orders(inputs, coefs, ca.vertcat(ct_, st_, row[2 * M], n_deg_))
+    S_prev = ca.horzcat(ca.MX.zeros(8, 1), S[:, 0 : M - 1])  # order m - 1 at m
+    orders_m = ca.DM(np.arange(M, dtype=float)).T
+    S_next, terms = orders(
+        S, S_prev, ca.reshape(row[0 : 2 * M], 2, M), orders_m, ca.vertcat(ct_, st_, row[2 * M], n_deg_)
+    )
     sums = ca.mtimes(terms, ca.DM.ones(M, 1))  # in order m = 0..N, as the sums above
     ar_pow = ar_pow * ar
-    S_next = ca.vertcat(P_new, S[0:3, :], S[6:8, :])
     x_next = ca.vertcat(
         ca.reshape(S_next, 8 * M, 1),
         B_r + row[2 * M + 1] * ar_pow * sums[0],
