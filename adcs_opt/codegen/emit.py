@@ -10,7 +10,8 @@ flight-software outputs, and calls :func:`emit_flight_software`, which writes:
     ``adcs_fsw_step``; then each block's own entry point ``adcs_fsw_block_<name>``;
 ``adcs_fsw.c``
     the very :meth:`FlightSoftware.function` (its run-time branches included) as
-    CasADi generates it for the simulator, made lean (:mod:`adcs_opt.codegen.csource`), and the wrappers;
+    CasADi generates it for the simulator, or with ``optimize="size"`` the same expressions composed
+    for code size, made lean (:mod:`adcs_opt.codegen.csource`), and the wrappers;
 ``adcs_fsw_blocks.c``
     :meth:`FlightSoftware.block_functions` (a separate object: a program that calls only the step does
     not link them);
