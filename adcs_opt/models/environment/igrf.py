@@ -273,6 +273,28 @@ def _start_terms(r, c_t, s_t, c_p, s_p, M: int):
     return cmv[:M], smv[:M], a_r
 
 
+def _field_terms(B_r, B_t, B_p, ar_pow, ar, n1, s_r, s_t, s_p):
+    """The field sums after one degree: ``(B_r, B_theta, B_phi, (a/r)^(n+2))``."""
+    ar_pow = ar_pow * ar
+    return B_r + n1 * ar_pow * s_r, B_t - ar_pow * s_t, B_p + ar_pow * s_p, ar_pow
+
+
+def _folded(name: str, degree_step, start, table: np.ndarray, N: int, b0: int):
+    """``(r, cos/sin theta, cos/sin phi) -> (B_r, B_theta, B_phi)``: ``start`` then ``degree_step`` folded
+    over the N columns of ``table`` (a C loop); the field at ``b0`` of the accumulator."""
+    import casadi as ca
+
+    ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
+    x_final = degree_step.fold(N)(start(*ins), ca.DM(table))
+    return ca.Function(name, ins, [x_final[b0], x_final[b0 + 1], x_final[b0 + 2]], {"never_inline": True})
+
+
+def _start_symbols():
+    import casadi as ca
+
+    return tuple(ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
+
+
 @functools.lru_cache(maxsize=16)
 def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: bytes, looped: bool = False):
     import casadi as ca
@@ -304,46 +326,21 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
     P, dP, R, t_r, t_t, t_p = _order_terms(
         P1, dP1, R1, P2, dP2, R2, shift(P1), shift(dP1), shift(R1), cm, sm, a1, a2, gn, hn, mm, diag, ct, st, k_n, first
     )
-    ar_pow = ar_pow * ar
     s_r = s_t = s_p = 0.0
     for k in range(M):
         s_r = s_r + t_r[k]
         s_t = s_t + t_t[k]
         if k >= 1:
             s_p = s_p + t_p[k]
-    x_next = ca.vertcat(
-        P,
-        dP,
-        R,
-        P1,
-        dP1,
-        R1,
-        B_r + n1 * ar_pow * s_r,
-        B_t - ar_pow * s_t,
-        B_p + ar_pow * s_p,
-        ar_pow,
-        ct,
-        st,
-        ar,
-        n_deg,
-        cm,
-        sm,
-    )
+    field = _field_terms(B_r, B_t, B_p, ar_pow, ar, n1, s_r, s_t, s_p)
+    x_next = ca.vertcat(P, dP, R, P1, dP1, R1, *field, ct, st, ar, n_deg, cm, sm)
     degree_step = ca.Function(f"igrf_degree_step_{N}", [x, row], [x_next])
 
-    r, c_t, s_t_, c_p, s_p_ = (ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
+    r, c_t, s_t_, c_p, s_p_ = _start_symbols()
     cmv, smv, a_r = _start_terms(r, c_t, s_t_, c_p, s_p_, M)
     x0 = ca.vertcat(1.0 + 0.0 * c_t, ca.SX.zeros(6 * M - 1 + 3), a_r * a_r, c_t, s_t_, a_r, 0.0, *cmv, *smv)
     start = ca.Function(f"igrf_start_{N}", [r, c_t, s_t_, c_p, s_p_], [x0])
-
-    ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
-    x_final = degree_step.fold(N)(start(*ins), ca.DM(table))
-    return ca.Function(
-        f"igrf_synthesis_{N}",
-        ins,
-        [x_final[6 * M], x_final[6 * M + 1], x_final[6 * M + 2]],
-        {"never_inline": True},
-    )
+    return _folded(f"igrf_synthesis_{N}", degree_step, start, table, N, 6 * M)
 
 
 def _synthesis_mapped(N: int, table: np.ndarray):
@@ -404,21 +401,11 @@ def _synthesis_mapped(N: int, table: np.ndarray):
         S, S_prev, ca.reshape(row[0 : 2 * M], 2, M), orders_m, ca.vertcat(ct_, st_, row[2 * M], n_deg_)
     )
     sums = ca.mtimes(terms, ca.DM.ones(M, 1))  # in order m = 0..N, as the sums above
-    ar_pow = ar_pow * ar
-    x_next = ca.vertcat(
-        ca.reshape(S_next, 8 * M, 1),
-        B_r + row[2 * M + 1] * ar_pow * sums[0],
-        B_t - ar_pow * sums[1],
-        B_p + ar_pow * sums[2],
-        ar_pow,
-        ct_,
-        st_,
-        ar,
-        n_deg_,
-    )
+    field = _field_terms(B_r, B_t, B_p, ar_pow, ar, row[2 * M + 1], sums[0], sums[1], sums[2])
+    x_next = ca.vertcat(ca.reshape(S_next, 8 * M, 1), *field, ct_, st_, ar, n_deg_)
     degree_step = ca.Function(f"igrf_degree_step_loops_{N}", [x, row], [x_next])
 
-    r, c_t, s_t_, c_p, s_p_ = (ca.SX.sym(k) for k in ("r", "ct", "st", "cp", "sp"))
+    r, c_t, s_t_, c_p, s_p_ = _start_symbols()
     cmv, smv, a_r = _start_terms(r, c_t, s_t_, c_p, s_p_, M)
     cols = []
     for k in range(M):
@@ -429,14 +416,7 @@ def _synthesis_mapped(N: int, table: np.ndarray):
 
     gh = table[2 * M : 4 * M]  # g_n, h_n of each degree, reordered order-major (g, h of each order)
     order_major = np.vstack([gh.reshape(2, M, -1).transpose(1, 0, 2).reshape(2 * M, -1), table[4 * M :]])
-    ins = [ca.MX.sym(k) for k in ("r", "ct", "st", "cp", "sp")]
-    x_final = degree_step.fold(N)(start(*ins), ca.DM(order_major))
-    return ca.Function(
-        f"igrf_synthesis_loops_{N}",
-        ins,
-        [x_final[8 * M], x_final[8 * M + 1], x_final[8 * M + 2]],
-        {"never_inline": True},
-    )
+    return _folded(f"igrf_synthesis_loops_{N}", degree_step, start, order_major, N, 8 * M)
 
 
 def _spherical_of_ecef(r_E):
