@@ -11,7 +11,10 @@
 * no allocator in any object, no double routine in the float32 objects (``nm``), the Cortex-M4F
   float32 build when ``arm-none-eabi-gcc`` is installed;
 * ``main.c`` on the shipped recorded inputs, CMake, each block's entry point, and a block without a C
-  form named in the error.
+  form named in the error;
+* ``optimize="size"``: the same C checks against the simulator's Function, bit-equality in Python, a
+  smaller M4F text than the speed build, the recorded run under the address and undefined-behaviour
+  sanitizers (both builds), and the lean rewrite keeping exactly the result null tests a caller needs.
 """
 
 from __future__ import annotations
