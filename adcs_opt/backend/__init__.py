@@ -12,6 +12,13 @@ Array conventions
   (use them on single vectors, or loop), elementwise helpers broadcast freely.
 * Branching on data uses :func:`where` (``casadi.if_else`` on symbols), never Python ``if``,
   so that the same expression can be differentiated and emitted as C.
+
+Composition of generated code
+-----------------------------
+:func:`shared_function` (one never-inlined body per trace), :func:`branch` (run-time ``if``) and,
+inside :func:`size_optimized` (the C export's ``optimize="size"``), ``shared_function(..., loops=True)``
+(traced on MX: matrix algebra as C loops) and :func:`scalar_kernel` (scalar code called from MX as one
+SX Function) choose how the same expressions become code; none changes an operation or a value.
 """
 
 from __future__ import annotations
