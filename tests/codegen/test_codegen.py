@@ -311,3 +311,30 @@ def test_a_block_without_a_c_form_is_named(orcasat_sim, tmp_path):
             initial_state=scenario_initial_state(orcasat_sim),
         )
     assert not (tmp_path / "adcs_fsw.c").exists()
+
+
+@pytest.mark.parametrize("scenario", ["rw_pyramid_slew", "cmg_pyramid_slew"])
+@pytest.mark.parametrize("optimize", ["speed", "size"])
+def test_other_shipped_scenarios_export_in_both_compositions(scenario, optimize, tmp_path):
+    """Wheel and CMG pyramids (allocation and steering blocks): main.c reproduces the recorded outputs."""
+    from adcs_opt.codegen.emit import record_run
+    from adcs_opt.scenario import load_scenario
+    from adcs_opt.sim.setup import build_simulation
+
+    sim = build_simulation(load_scenario(scenario), compile=False)
+    emit_flight_software(
+        sim.flight_software,
+        tmp_path,
+        measurements=measurement_signals(sim.sensors),
+        initial_state=scenario_initial_state(sim),
+        optimize=optimize,
+        recorded=record_run(sim, 5.0),
+    )
+    make = subprocess.run(
+        ["make", "CC=gcc", "CFLAGS=-std=c99 -Wall -Wextra -Werror -O1", "run"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert make.returncode == 0, make.stderr[-2000:]
+    assert "max relative difference 0.000e+00" in make.stdout, make.stdout[-500:]
