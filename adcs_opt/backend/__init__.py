@@ -24,6 +24,7 @@ SX Function) choose how the same expressions become code; none changes an operat
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -189,139 +190,6 @@ def smooth_sign(x, eps):
     return tanh(x / eps)
 
 
-# ----------------------------------------------------------------------------- linear algebra
-def dot(a, b):
-    """Inner product along the component axis (batched for numpy ``(3, N)``)."""
-    if is_symbolic(a, b):
-        return ca.dot(a, b)
-    return np.sum(np.asarray(a) * np.asarray(b), axis=0)
-
-
-def cross(a, b):
-    """Cross product of 3-vectors along the component axis."""
-    if is_symbolic(a, b):
-        return ca.cross(ca.vertcat(*[a[i] for i in range(3)]), ca.vertcat(*[b[i] for i in range(3)]))
-    return np.cross(np.asarray(a), np.asarray(b), axis=0)
-
-
-def norm(a):
-    """Euclidean norm along the component axis."""
-    if is_symbolic(a):
-        return ca.norm_2(a)
-    return np.sqrt(np.sum(np.asarray(a) ** 2, axis=0))
-
-
-def skew(w):
-    """Cross-product matrix ``[w x]`` (seed eq. 11) so that ``skew(w) @ v == cross(w, v)``."""
-    return mat([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-
-
-def matmul(A, x):
-    """Matrix product that accepts numpy/CasADi in any mix."""
-    if is_symbolic(A, x):
-        return ca.mtimes(A, x)
-    return np.asarray(A) @ np.asarray(x)
-
-
-def outer(a, b):
-    """Outer product ``a b^T`` of two vectors."""
-    if is_symbolic(a, b):
-        return ca.mtimes(ca.reshape(a, -1, 1), ca.reshape(b, 1, -1))
-    return np.outer(a, b)
-
-
-def transpose(A):
-    """Matrix transpose."""
-    return A.T
-
-
-def trace(A):
-    """Matrix trace."""
-    return ca.trace(A) if is_symbolic(A) else np.trace(A)
-
-
-def det(A):
-    """Determinant (CasADi: symbolic expansion; use on small matrices only)."""
-    return ca.det(A) if is_symbolic(A) else np.linalg.det(A)
-
-
-def solve(A, b):
-    """Solve ``A x = b`` (CasADi: symbolic QR-free ``solve``, fine for n <= 6)."""
-    if is_symbolic(A, b):
-        return ca.solve(A, b)
-    return np.linalg.solve(A, b)
-
-
-def solve_spd(A, B):
-    """``A^-1 B`` for a symmetric positive-definite ``A`` by LDL^T elimination written entry by entry.
-
-    On CasADi symbols the structural zeros of ``A`` (a block-diagonal ``A``, say) drop out of the
-    expression, which a general solve (QR) does not do: a few hundred operations fewer for a 4 x 4
-    with 7 right-hand sides. No pivoting: ``A`` must be positive definite (a Riccati ``R + B^T P B``).
-    """
-    n, m = A.shape[0], B.shape[1]
-    L = [[None] * n for _ in range(n)]
-    D = [None] * n
-    for j in range(n):
-        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), 0.0)
-        for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), 0.0)) / D[j]
-    X = [[None] * m for _ in range(n)]
-    for c in range(m):
-        y = [None] * n
-        for i in range(n):
-            y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), 0.0)
-        for i in reversed(range(n)):
-            X[i][c] = y[i] / D[i] - sum((L[k][i] * X[k][c] for k in range(i + 1, n)), 0.0)
-    return mat(X)
-
-
-def inv(A):
-    """Matrix inverse (small matrices)."""
-    return ca.inv(A) if is_symbolic(A) else np.linalg.inv(A)
-
-
-def sumsqr(a):
-    """Sum of squares of all elements."""
-    return ca.sumsqr(a) if is_symbolic(a) else float(np.sum(np.asarray(a) ** 2))
-
-
-def to_numpy(x) -> np.ndarray:
-    """Evaluate a numeric CasADi DM (or pass numpy through) to a numpy array, vectors 1-D."""
-    if isinstance(x, ca.DM):
-        a = np.array(x.full())
-        return a.ravel() if a.shape[1] == 1 else a
-    return np.asarray(x, dtype=float)
-
-
-def select_by_max(scores, candidates):
-    """The candidate whose score is largest (ties to the lowest index), branch-free.
-
-    ``scores`` are scalars and ``candidates`` equally shaped vectors; the selection is a sum of
-    indicator-weighted candidates, so it is one expression for CasADi and generated C.
-    """
-    out = 0.0 * candidates[0]
-    taken = 0.0
-    for i, si in enumerate(scores):
-        is_max = 1.0
-        for j, sj in enumerate(scores):
-            if j != i:
-                is_max = is_max * where(si >= sj, 1.0, 0.0)
-        pick = is_max * (1.0 - taken)
-        out = out + pick * candidates[i]
-        taken = taken + pick
-    return out
-
-
-def safe_normalize(v, eps: float = 1e-150):
-    """``v / sqrt(|v|^2 + eps^2)``: the unit vector, with a zero vector mapped to zero.
-
-    Smooth everywhere (finite derivatives at ``v = 0``, unlike ``v / max(|v|, eps)``), so it is safe
-    inside differentiated and generated code; the relative error is below ``(eps / |v|)^2``.
-    """
-    return v / sqrt(dot(v, v) + eps * eps)
-
-
 # ----------------------------------------------------------------------------- shared sub-functions
 _SIZE_OPTIMIZED = [False]
 
@@ -369,6 +237,7 @@ def shared_function(name: str, *, loops: bool = False):
     def decorate(fn):
         traced: dict = {}
 
+        @functools.wraps(fn)
         def wrapper(*args, **constants):
             if not is_symbolic(*args):
                 return fn(*args, **constants)
@@ -385,9 +254,6 @@ def shared_function(name: str, *, loops: bool = False):
                 )
             return _call(*traced[key], args)
 
-        wrapper.__name__ = fn.__name__
-        wrapper.__doc__ = fn.__doc__
-        wrapper.__wrapped__ = fn
         return wrapper
 
     return decorate
@@ -405,14 +271,12 @@ def scalar_kernel(name: str):
     def decorate(fn):
         shared = shared_function(name)(fn)
 
+        @functools.wraps(fn)
         def wrapper(*args, **constants):
             if optimizing_size() and any(isinstance(a, ca.MX) for a in args):
                 return shared(*args, **constants)
             return fn(*args, **constants)
 
-        wrapper.__name__ = fn.__name__
-        wrapper.__doc__ = fn.__doc__
-        wrapper.__wrapped__ = fn
         return wrapper
 
     return decorate
@@ -497,5 +361,135 @@ def _shape_of(a) -> tuple[int, int]:
     return (arr.shape[0], 1) if arr.ndim == 1 else ((1, 1) if arr.ndim == 0 else arr.shape)
 
 
-# Defined above the decorators; scalar code that size-optimised MX calls as SX.
-solve_spd = scalar_kernel("solve_spd")(solve_spd)
+# ----------------------------------------------------------------------------- linear algebra
+def dot(a, b):
+    """Inner product along the component axis (batched for numpy ``(3, N)``)."""
+    if is_symbolic(a, b):
+        return ca.dot(a, b)
+    return np.sum(np.asarray(a) * np.asarray(b), axis=0)
+
+
+def cross(a, b):
+    """Cross product of 3-vectors along the component axis."""
+    if is_symbolic(a, b):
+        return ca.cross(ca.vertcat(*[a[i] for i in range(3)]), ca.vertcat(*[b[i] for i in range(3)]))
+    return np.cross(np.asarray(a), np.asarray(b), axis=0)
+
+
+def norm(a):
+    """Euclidean norm along the component axis."""
+    if is_symbolic(a):
+        return ca.norm_2(a)
+    return np.sqrt(np.sum(np.asarray(a) ** 2, axis=0))
+
+
+def skew(w):
+    """Cross-product matrix ``[w x]`` (seed eq. 11) so that ``skew(w) @ v == cross(w, v)``."""
+    return mat([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+
+
+def matmul(A, x):
+    """Matrix product that accepts numpy/CasADi in any mix."""
+    if is_symbolic(A, x):
+        return ca.mtimes(A, x)
+    return np.asarray(A) @ np.asarray(x)
+
+
+def outer(a, b):
+    """Outer product ``a b^T`` of two vectors."""
+    if is_symbolic(a, b):
+        return ca.mtimes(ca.reshape(a, -1, 1), ca.reshape(b, 1, -1))
+    return np.outer(a, b)
+
+
+def transpose(A):
+    """Matrix transpose."""
+    return A.T
+
+
+def trace(A):
+    """Matrix trace."""
+    return ca.trace(A) if is_symbolic(A) else np.trace(A)
+
+
+def det(A):
+    """Determinant (CasADi: symbolic expansion; use on small matrices only)."""
+    return ca.det(A) if is_symbolic(A) else np.linalg.det(A)
+
+
+def solve(A, b):
+    """Solve ``A x = b`` (CasADi: symbolic QR-free ``solve``, fine for n <= 6)."""
+    if is_symbolic(A, b):
+        return ca.solve(A, b)
+    return np.linalg.solve(A, b)
+
+
+@scalar_kernel("solve_spd")
+def solve_spd(A, B):
+    """``A^-1 B`` for a symmetric positive-definite ``A`` by LDL^T elimination written entry by entry.
+
+    On CasADi symbols the structural zeros of ``A`` (a block-diagonal ``A``, say) drop out of the
+    expression, which a general solve (QR) does not do: a few hundred operations fewer for a 4 x 4
+    with 7 right-hand sides. No pivoting: ``A`` must be positive definite (a Riccati ``R + B^T P B``).
+    """
+    n, m = A.shape[0], B.shape[1]
+    L = [[None] * n for _ in range(n)]
+    D = [None] * n
+    for j in range(n):
+        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), 0.0)
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), 0.0)) / D[j]
+    X = [[None] * m for _ in range(n)]
+    for c in range(m):
+        y = [None] * n
+        for i in range(n):
+            y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), 0.0)
+        for i in reversed(range(n)):
+            X[i][c] = y[i] / D[i] - sum((L[k][i] * X[k][c] for k in range(i + 1, n)), 0.0)
+    return mat(X)
+
+
+def inv(A):
+    """Matrix inverse (small matrices)."""
+    return ca.inv(A) if is_symbolic(A) else np.linalg.inv(A)
+
+
+def sumsqr(a):
+    """Sum of squares of all elements."""
+    return ca.sumsqr(a) if is_symbolic(a) else float(np.sum(np.asarray(a) ** 2))
+
+
+def to_numpy(x) -> np.ndarray:
+    """Evaluate a numeric CasADi DM (or pass numpy through) to a numpy array, vectors 1-D."""
+    if isinstance(x, ca.DM):
+        a = np.array(x.full())
+        return a.ravel() if a.shape[1] == 1 else a
+    return np.asarray(x, dtype=float)
+
+
+def select_by_max(scores, candidates):
+    """The candidate whose score is largest (ties to the lowest index), branch-free.
+
+    ``scores`` are scalars and ``candidates`` equally shaped vectors; the selection is a sum of
+    indicator-weighted candidates, so it is one expression for CasADi and generated C.
+    """
+    out = 0.0 * candidates[0]
+    taken = 0.0
+    for i, si in enumerate(scores):
+        is_max = 1.0
+        for j, sj in enumerate(scores):
+            if j != i:
+                is_max = is_max * where(si >= sj, 1.0, 0.0)
+        pick = is_max * (1.0 - taken)
+        out = out + pick * candidates[i]
+        taken = taken + pick
+    return out
+
+
+def safe_normalize(v, eps: float = 1e-150):
+    """``v / sqrt(|v|^2 + eps^2)``: the unit vector, with a zero vector mapped to zero.
+
+    Smooth everywhere (finite derivatives at ``v = 0``, unlike ``v / max(|v|, eps)``), so it is safe
+    inside differentiated and generated code; the relative error is below ``(eps / |v|)^2``.
+    """
+    return v / sqrt(dot(v, v) + eps * eps)

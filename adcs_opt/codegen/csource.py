@@ -136,6 +136,8 @@ def lean_source(src: str, entries, *, float32: bool = False) -> str:
 
 
 _FUNCTION = re.compile(rf"^static int (\w+){re.escape(_SIGNATURE)} ?\{{\n(.*?)^\}}", re.M | re.S)
+#: The signature comment CasADi writes above each function: ``/* name:(inputs)->(outputs) */``.
+_SIGNATURE_COMMENT = re.compile(rf"^/\* [^\n]*?->\(([^\n]*)\) \*/\nstatic int (\w+){re.escape(_SIGNATURE)}", re.M)
 _STATEMENT = re.compile(
     r"\b(?P<call>casadi_f\d+)\(arg\d*(?:\+\d+)?, (?P<rbase>res\d*)(?:\+(?P<roff>\d+))?,"
     r"|\b(?P<base>res\d*)\[(?P<idx>\d+)\]\s*=\s*(?P<value>[^;=]+);"
@@ -151,7 +153,10 @@ def _results_maybe_null(src: str) -> dict[str, set[int]]:
     case taken; an SX call sets ``res[N+k]`` to a buffer before the call. Propagated over the calls to
     a fixed point; a result pointer the scan cannot classify counts as maybe null (the test is kept).
     """
-    calls = []  # (caller, callee, {callee index: ("null" | "buffer" | ("forward", caller index))}, passes res)
+    # (caller, callee, {callee index: "null" | "buffer" | ("forward", caller index)}); None: the
+    # caller's own ``res`` handed on as it is.
+    calls = []
+    n_out = {m.group(2): len(m.group(1).split(",")) for m in _SIGNATURE_COMMENT.finditer(src)}
     for m in _FUNCTION.finditer(src):
         caller, assigned = m.group(1), {}
         for st in _STATEMENT.finditer(m.group(2)):
@@ -165,9 +170,13 @@ def _results_maybe_null(src: str) -> dict[str, set[int]]:
             if base == "res" and off is None:
                 calls.append((caller, st.group("call"), None))  # the caller's own results, as they are
                 continue
-            off = int(off or 0)
-            mapping = {k - off: v for (b, k), v in assigned.items() if b == base and k >= off}
-            calls.append((caller, st.group("call"), mapping))
+            off, callee = int(off or 0), st.group("call")
+            if callee not in n_out:
+                calls.append((caller, callee, {}))  # its outputs unknown: every one maybe null
+                continue
+            got = {k - off: v for (b, k), v in assigned.items() if b == base and k >= off}
+            # A result pointer the body has not set before the call counts as null.
+            calls.append((caller, callee, {k: got.get(k, "null") for k in range(n_out[callee])}))
     null: dict[str, set[int]] = {}
     changed = True
     while changed:

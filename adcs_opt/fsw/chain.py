@@ -38,6 +38,11 @@ from adcs_opt.models.plant import Signal
 OPTIMIZE = ("speed", "size")
 
 
+def _check_optimize(optimize: str) -> None:
+    if optimize not in OPTIMIZE:
+        raise FlightSoftwareError(f"optimize: got {optimize!r}; allowed: {', '.join(map(repr, OPTIMIZE))}")
+
+
 def _call_block(b: FswBlock, f: ca.Function, ctx: FswContext, x) -> BlockStep:
     """``b``'s step as a call of its Function ``f`` (:meth:`FlightSoftware.block_functions` layout:
     inputs ``t``, ``x``, bus keys; outputs ``x_next``, published keys, ``log.<signal>``)."""
@@ -237,8 +242,7 @@ class FlightSoftware:
         between them on the tick's freshness (a ``Switch``: only one runs). The branches left on
         validities run at run time (each body once in the C).
         """
-        if optimize not in OPTIMIZE:
-            raise FlightSoftwareError(f"optimize: got {optimize!r}; allowed: {', '.join(map(repr, OPTIMIZE))}")
+        _check_optimize(optimize)
         if optimize == "size":
             return self._size_function(name, logs=logs)
         periods = self.gated_periods()
@@ -298,8 +302,7 @@ class FlightSoftware:
         its outputs depend on. Inputs and outputs are named by their bus keys (``x`` / ``x_next`` only for a
         block with states, logs ``log.<column prefix>``: ``log.est.q_BI``).
         """
-        if optimize not in OPTIMIZE:
-            raise FlightSoftwareError(f"optimize: got {optimize!r}; allowed: {', '.join(map(repr, OPTIMIZE))}")
+        _check_optimize(optimize)
         S = ca.MX if optimize == "size" else ca.SX
         sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
         sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})

@@ -38,9 +38,11 @@ from adcs_opt.codegen.build import (
     undefined_symbols,
 )
 from adcs_opt.codegen.csource import MATH_FUNCTIONS, _results_maybe_null, float32_source, lean_source
-from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, scenario_initial_state
+from adcs_opt.codegen.emit import emit_flight_software, measurement_signals, record_run, scenario_initial_state
 from adcs_opt.fsw.block import BlockStep, FlightSoftwareError, FswBlock
 from adcs_opt.fsw.chain import FlightSoftware
+from adcs_opt.scenario import load_scenario
+from adcs_opt.sim.setup import build_simulation
 
 
 def _relative(c, p):
@@ -191,8 +193,10 @@ def test_recorded_run_under_address_and_undefined_behaviour_sanitizers(build, re
 
 def test_result_pointers_a_call_may_pass_null_keep_their_test():
     src = (
+        "/* inner:(i0)->(o0,o1) */\n"
         "static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
         "  if (res[0]!=0) res[0][0]=a0;\n  if (res[1]!=0) res[1][0]=a1;\n  return 0;\n}\n"
+        "/* switch:(i0)->(o0,o1) */\n"
         "static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
         "  return casadi_f1(arg, res, iw, w, 0);\n}\n"
         "static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
@@ -317,10 +321,6 @@ def test_a_block_without_a_c_form_is_named(orcasat_sim, tmp_path):
 @pytest.mark.parametrize("optimize", ["speed", "size"])
 def test_other_shipped_scenarios_export_in_both_compositions(scenario, optimize, tmp_path):
     """Wheel and CMG pyramids (allocation and steering blocks): main.c reproduces the recorded outputs."""
-    from adcs_opt.codegen.emit import record_run
-    from adcs_opt.scenario import load_scenario
-    from adcs_opt.sim.setup import build_simulation
-
     sim = build_simulation(load_scenario(scenario), compile=False)
     emit_flight_software(
         sim.flight_software,
@@ -338,3 +338,15 @@ def test_other_shipped_scenarios_export_in_both_compositions(scenario, optimize,
     )
     assert make.returncode == 0, make.stderr[-2000:]
     assert "max relative difference 0.000e+00" in make.stdout, make.stdout[-500:]
+
+
+def test_a_result_pointer_left_unset_or_of_an_unknown_callee_counts_as_null():
+    head = "(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+    src = (
+        "/* two:(i0)->(o0,o1) */\nstatic int casadi_f1" + head + "  return 0;\n}\n"
+        "static int casadi_f3" + head + "  return 0;\n}\n"
+        "static int casadi_f0" + head + "  casadi_real **res1=res+3;\n  res1[0]=w+2;\n"
+        "  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;\n  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;\n"
+        "  return 0;\n}\n"
+    )
+    assert _results_maybe_null(src) == {"casadi_f1": {1}, "casadi_f3": {-1}}

@@ -227,15 +227,18 @@ def synthesize_spherical(r_m, cos_theta, sin_theta, cos_phi, sin_phi, coeffs: Ga
 # orders (a C loop inside the degree loop: the C export's ``optimize="size"``). The same operations.
 
 
-def _order_terms(P1, dP1, R1, P2, dP2, R2, P1_, dP1_, R1_, cm, sm, a1, a2, gn, hn, m, diag, ct, st, k_n, first):
+def _order_terms(P1, dP1, R1, P2, dP2, R2, P1_, dP1_, R1_, cm, sm, a1, a2, gn, hn, m, n, ct, st, k_n):
     """One degree of the recursion at order(s) ``m`` (elementwise: scalars or vectors of orders).
 
     ``P1, dP1, R1`` / ``P2, dP2, R2``: P, dP/dtheta and P / sin(theta) of degrees n-1 / n-2 at ``m``;
     ``P1_, dP1_, R1_``: those of degree n-1 at order m-1 (the sectoral term); ``a1, a2, gn, hn``: the
-    recursion coefficients and Gauss coefficients of (n, m), zero beyond the degree; ``diag``: 1 where
-    m == n; ``first``: 1 at degree 1. Returns P, dP, R of degree n and the three sums' terms at ``m``.
+    recursion coefficients (:func:`_recursion_coefficients`) and Gauss coefficients of (n, m), zero
+    beyond the degree; ``n``: the degree. Returns P, dP, R of degree n and the three sums' terms at ``m``.
     """
     import casadi as ca
+
+    diag = ca.if_else(m == n, 1.0, 0.0)  # the sectoral term (elementwise on a vector of orders)
+    first = ca.if_else(n == 1.0, 1.0, 0.0)
 
     # a1 = a2 = 0 where m >= n, so the recursion terms vanish there without a mask (exact zeros);
     # R at m = 0 is never used (its east term is multiplied by m = 0).
@@ -246,16 +249,23 @@ def _order_terms(P1, dP1, R1, P2, dP2, R2, P1_, dP1_, R1_, cm, sm, a1, a2, gn, h
     return P, dP, R, cos_term * P, cos_term * dP, m * (gn * sm - hn * cm) * R
 
 
+def _recursion_coefficients(n, m):
+    """``(a1, a2)`` of the Schmidt recursion ``P_nm = a1 cos(theta) P_n-1,m - a2 P_n-2,m`` at degree ``n``
+    and order(s) ``m`` (zero where m >= n; numbers, arrays or CasADi symbols)."""
+    below = m < n
+    den = bk.sqrt(bk.where(below, n * n - m * m, 1.0))
+    a1 = bk.where(below, (2.0 * n - 1.0) / den, 0.0)
+    a2 = bk.where(below, bk.sqrt(bk.where(below, bk.fmax((n - 1.0) * (n - 1.0) - m * m, 0.0), 0.0)) / den, 0.0)
+    return a1, a2
+
+
 def _recursion_table(N: int, g: np.ndarray, h: np.ndarray) -> np.ndarray:
     """(4 (N + 1) + 2, N): column n - 1 holds a1, a2, g_n, h_n (orders 0..N, zero where m > n), k_n, n + 1."""
     M = N + 1
     m = np.arange(M, dtype=float)
     cols = []
     for n in range(1, N + 1):
-        below = m < n
-        den = np.sqrt(np.where(below, n * n - m * m, 1.0))
-        a1 = np.where(below, (2.0 * n - 1.0) / den, 0.0)
-        a2 = np.where(below, np.sqrt(np.where(below, np.maximum((n - 1.0) ** 2 - m * m, 0.0), 0.0)) / den, 0.0)
+        a1, a2 = _recursion_coefficients(float(n), m)
         k_n = 1.0 if n == 1 else math.sqrt((2.0 * n - 1.0) / (2.0 * n))
         gn = np.where(m <= n, g[n, :M] if g.shape[1] >= M else 0.0, 0.0)
         hn = np.where(m <= n, h[n, :M] if h.shape[1] >= M else 0.0, 0.0)
@@ -317,14 +327,12 @@ def _synthesis_loop(N: int, shape: tuple[int, int], g_bytes: bytes, h_bytes: byt
     k_n, n1 = row[4 * M], row[4 * M + 1]
     n_deg = n_prev + 1.0
     mm = ca.DM(np.arange(M, dtype=float))
-    diag = ca.if_else(mm == n_deg, 1.0, 0.0)  # elementwise on the constant orders
-    first = ca.if_else(n_deg == 1.0, 1.0, 0.0)
 
     def shift(v):  # v[m - 1] at m (zero at m = 0)
         return ca.vertcat(0.0, v[0 : M - 1])
 
     P, dP, R, t_r, t_t, t_p = _order_terms(
-        P1, dP1, R1, P2, dP2, R2, shift(P1), shift(dP1), shift(R1), cm, sm, a1, a2, gn, hn, mm, diag, ct, st, k_n, first
+        P1, dP1, R1, P2, dP2, R2, shift(P1), shift(dP1), shift(R1), cm, sm, a1, a2, gn, hn, mm, n_deg, ct, st, k_n
     )
     s_r = s_t = s_p = 0.0
     for k in range(M):
@@ -358,30 +366,11 @@ def _synthesis_mapped(N: int, table: np.ndarray):
     col, prev, gh, m = ca.SX.sym("col", 8), ca.SX.sym("prev", 8), ca.SX.sym("gh", 2), ca.SX.sym("m")
     ct, st, k_n, n = ca.vertsplit(ca.SX.sym("glob", 4))
     glob = ca.vertcat(ct, st, k_n, n)
-    # The recursion coefficients from (n, m) as :func:`_recursion_table` computes them (the same
-    # operations, so the same values in double), rather than two more table entries per term.
-    below = m < n
-    den = ca.sqrt(ca.if_else(below, n * n - m * m, 1.0))
-    a1 = ca.if_else(below, (2.0 * n - 1.0) / den, 0.0)
-    a2 = ca.if_else(below, ca.sqrt(ca.if_else(below, ca.fmax((n - 1.0) * (n - 1.0) - m * m, 0.0), 0.0)) / den, 0.0)
-    diag = ca.if_else(m == n, 1.0, 0.0)
-    first = ca.if_else(n == 1.0, 1.0, 0.0)
-    P, dP, R, t_r, t_t, t_p = _order_terms(
-        *ca.vertsplit(col[0:6]),
-        *ca.vertsplit(prev[0:3]),
-        col[6],
-        col[7],
-        a1,
-        a2,
-        gh[0],
-        gh[1],
-        m,
-        diag,
-        ct,
-        st,
-        k_n,
-        first,
-    )
+    # The recursion coefficients from (n, m) by the table's own formula (the same values in double),
+    # rather than two more table entries per term.
+    a1, a2 = _recursion_coefficients(n, m)
+    here, left = ca.vertsplit(col[0:6]), ca.vertsplit(prev[0:3])  # order m; order m - 1 of degree n - 1
+    P, dP, R, t_r, t_t, t_p = _order_terms(*here, *left, col[6], col[7], a1, a2, gh[0], gh[1], m, n, ct, st, k_n)
     order = ca.Function(
         f"igrf_order_{N}",
         [col, prev, gh, m, glob],
