@@ -470,20 +470,17 @@ def to_numpy(x) -> np.ndarray:
 def select_by_max(scores, candidates):
     """The candidate whose score is largest (ties to the lowest index), branch-free.
 
-    ``scores`` are scalars and ``candidates`` equally shaped vectors; the selection is a sum of
-    indicator-weighted candidates, so it is one expression for CasADi and generated C.
+    ``scores`` are scalars and ``candidates`` equally shaped vectors. A running maximum: each later
+    candidate replaces the one held where its score is strictly larger, so the result is a chain of
+    selections (one expression for CasADi and generated C; the candidate's own values, never a
+    weighted sum, so a non-finite candidate not taken cannot leak into the result).
     """
-    out = 0.0 * candidates[0]
-    taken = 0.0
-    for i, si in enumerate(scores):
-        is_max = 1.0
-        for j, sj in enumerate(scores):
-            if j != i:
-                is_max = is_max * where(si >= sj, 1.0, 0.0)
-        pick = is_max * (1.0 - taken)
-        out = out + pick * candidates[i]
-        taken = taken + pick
-    return out
+    best, best_score = candidates[0], scores[0]
+    for s, c in zip(scores[1:], candidates[1:]):
+        better = s > best_score
+        best = where(better, c, best)
+        best_score = where(better, s, best_score)
+    return best
 
 
 def safe_normalize(v, eps: float = 1e-150):
