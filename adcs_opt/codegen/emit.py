@@ -13,8 +13,8 @@ flight-software outputs, and calls :func:`emit_flight_software`, which writes:
     CasADi generates it for the simulator, or with ``optimize="size"`` the same expressions composed
     for code size, made lean (:mod:`adcs_opt.codegen.csource`), and the wrappers;
 ``adcs_fsw_blocks.c``
-    :meth:`FlightSoftware.block_functions` (a separate object: a program that calls only the step does
-    not link them);
+    :meth:`FlightSoftware.block_functions` in the same composition (a separate object: a program that
+    calls only the step does not link them);
 ``Makefile``, ``CMakeLists.txt``, ``main.c``, ``recorded_inputs.csv``, ``recorded_outputs.csv``, ``README.md``.
 
 No heap allocation: every buffer is the caller's (the work struct), the initial state a ``const`` table.
@@ -107,10 +107,11 @@ def _unit_of(key: str, units: dict[str, Signal]) -> str:
     return "see the block's docstring"
 
 
-def block_entries(fsw: FlightSoftware) -> tuple[BlockEntry, ...]:
-    """The blocks' Functions (:meth:`FlightSoftware.block_functions`) with C parameter names."""
+def block_entries(fsw: FlightSoftware, *, optimize: str = "speed") -> tuple[BlockEntry, ...]:
+    """The blocks' Functions (:meth:`FlightSoftware.block_functions` composed for ``optimize``) with C
+    parameter names."""
     entries = []
-    for b, f in zip(fsw.blocks, fsw.block_functions()):
+    for b, f in zip(fsw.blocks, fsw.block_functions(optimize=optimize)):
         ins = tuple((f.name_in(i), c_identifier(f.name_in(i)), f.numel_in(i)) for i in range(f.n_in()))
         taken = {c for _, c, _ in ins} | {"work"}
         outs = []
@@ -160,7 +161,7 @@ def emit_flight_software(
         "logs": members(fsw.log_signals, group="logs"),
     }
     f = fsw.function(optimize=optimize)
-    blocks = block_entries(fsw)
+    blocks = block_entries(fsw, optimize=optimize)
     real = "float" if float32 else "double"
     units = {f"meas.{s.name}": s for s in measurements}
     units.update({f"held.{s.name}": s for s in fsw.command_signals})

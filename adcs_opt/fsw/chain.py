@@ -275,11 +275,7 @@ class FlightSoftware:
         t = ca.MX.sym("t")
         x = ca.MX.sym("x_fsw", self.n_states)
         y = ca.MX.sym("y", self.n_measurements)
-        scalar_blocks = {
-            b.name: f
-            for b, f in zip(self.blocks, self.block_functions())
-            if not any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions()))
-        }
+        scalar_blocks = {b.name: f for b, f in zip(self.blocks, self.block_functions()) if _all_scalar(f)}
         with bk.size_optimized():
             x_next, u, log_values = self.step(t, x, y, block_calls=scalar_blocks)
         log_values = log_values if logs else ca.MX(0, 1)
@@ -293,8 +289,9 @@ class FlightSoftware:
     def block_functions(self, *, optimize: str = "speed") -> tuple[ca.Function, ...]:
         """One Function per block, in chain order: each block callable on its own (the C export's entry points).
 
-        ``optimize="size"``: each block traced on MX inside :func:`adcs_opt.backend.size_optimized`, as
-        :meth:`function` composes the chain for code size (what a block costs in that build).
+        ``optimize="size"``: as :meth:`function` composes the chain for code size (what a block costs in
+        that build): a block whose code is all scalar keeps its SX Function, the others are traced on MX
+        inside :func:`adcs_opt.backend.size_optimized`.
 
         ``adcs_fsw_<block>(t, x, <bus keys>) -> (x_next, <published keys>, <log signals>)``: the block's
         :meth:`~adcs_opt.fsw.block.FswBlock.step` on a symbolic bus of every key published before it
@@ -303,7 +300,15 @@ class FlightSoftware:
         block with states, logs ``log.<column prefix>``: ``log.est.q_BI``).
         """
         _check_optimize(optimize)
-        S = ca.MX if optimize == "size" else ca.SX
+        as_sx = self._traced_blocks(ca.SX)
+        if optimize == "speed":
+            return as_sx
+        as_mx = self._traced_blocks(ca.MX)
+        return tuple(f if _all_scalar(f) else g for f, g in zip(as_sx, as_mx))
+
+    def _traced_blocks(self, S) -> tuple[ca.Function, ...]:
+        """:meth:`block_functions` traced on ``S`` (MX: inside :func:`adcs_opt.backend.size_optimized`)."""
+        optimize = "size" if S is ca.MX else "speed"
         sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
         sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})
         functions = []
@@ -332,3 +337,8 @@ class FlightSoftware:
             functions.append(f)
             sizes.update({k: (S(v).size1(), S(v).size2()) for k, v in st.publish.items()})
         return tuple(functions)
+
+
+def _all_scalar(f: ca.Function) -> bool:
+    """An SX Function that calls nothing: straight-line scalar code (smaller as SX than as MX)."""
+    return not any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions()))

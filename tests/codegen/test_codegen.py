@@ -233,9 +233,11 @@ def test_header_documents_every_signal_with_its_unit(double_build):
         assert f"int {e.c_name}(" in header and f"`{e.c_name}`" in readme
 
 
-def test_block_functions_compose_to_the_full_tick(double_build, inputs):
+@pytest.mark.parametrize("optimize", ["speed", "size"])
+def test_block_functions_compose_to_the_full_tick(double_build, inputs, optimize):
+    """Each composition's blocks, called one after the other, give the simulator's tick."""
     fsw = double_build.sim.flight_software
-    blocks = fsw.block_functions()
+    blocks = fsw.block_functions(optimize=optimize)
     f = fsw.function()
     for k in [i for i in range(inputs.n_recorded) if abs(inputs.t[i] - round(inputs.t[i])) < 1e-9][:5]:
         t, x, y = inputs.t[k], inputs.x[k], inputs.y[k]
@@ -265,14 +267,19 @@ def test_block_functions_compose_to_the_full_tick(double_build, inputs):
         np.testing.assert_allclose(np.concatenate(logs), full_logs, rtol=0, atol=1e-15)
 
 
-def test_c_block_entry_points_equal_casadi(double_build):
-    """Each adcs_fsw_block_<name> against its CasADi Function on 20 random inputs."""
+@pytest.mark.parametrize("build", ["double_build", "size_double_build"])
+def test_c_block_entry_points_equal_casadi(build, request):
+    """Each adcs_fsw_block_<name> against its CasADi Function on 20 random inputs; in the size build the
+    entry points are the blocks as that build composes them (scalar blocks SX, the others MX)."""
     import ctypes
 
-    lib = ctypes.CDLL(str(double_build.library.path))
+    built = request.getfixturevalue(build)
+    lib = ctypes.CDLL(str(built.library.path))
     work = np.zeros(1 << 16)
     rng = np.random.default_rng(3)
-    for e in double_build.emitted.blocks:
+    kinds = {e.function.is_a("MXFunction") for e in built.emitted.blocks}
+    assert kinds == ({False} if build == "double_build" else {False, True}), kinds
+    for e in built.emitted.blocks:
         g = e.function
         assert g.sz_w() < work.size
         fn = getattr(lib, e.c_name)
