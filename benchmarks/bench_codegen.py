@@ -14,7 +14,10 @@ Prints, on this machine:
 * the size lever: CasADi's C as generated vs the lean rewrite (:mod:`adcs_opt.codegen.csource`);
 * what dominates: each block's Function alone (M4F float32 text, speed and size), the blocks of the
   target's wording (MEKF + LQR + magnetorquer allocation + modes) compiled together, and the size
-  build's largest functions (``-fno-inline``).
+  build's largest functions (``-fno-inline``);
+* linked images (M4F float32, unused sections removed, newlib-nano): a program that calls the step, and
+  one that calls only the target's blocks' entry points, split by the link map into the emitted code,
+  newlib's libm and the rest.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import argparse
 import datetime as dt
 import os
 import platform
+import re
 import shutil
 import subprocess
 import tempfile
@@ -198,6 +202,68 @@ def _by_function(directory: Path, cc: str, cflags: str) -> list[tuple[int, str, 
     return sorted(rows, reverse=True)
 
 
+#: Link flags of a bare-metal Cortex-M4F image: unused functions dropped, newlib-nano and its libm.
+M4F_LINK = "-ffunction-sections -fdata-sections -Wl,--gc-sections --specs=nano.specs --specs=nosys.specs"
+
+
+def _call_program(entries) -> str:
+    """A main() that calls the given block entry points (or the step, ``entries=None``) once, so that a
+    linked image keeps exactly what they need."""
+    lines = ['#include "adcs_fsw.h"']
+    if entries is None:
+        lines += [
+            "static adcs_fsw_state x; static adcs_fsw_measurements y; static adcs_fsw_commands u;",
+            "static adcs_fsw_logs logs; static adcs_fsw_work work;",
+            "int main(void) { adcs_fsw_init(&x); return adcs_fsw_step(0, &x, &y, &u, &logs, &work); }",
+        ]
+        return "\n".join(lines) + "\n"
+    lines.append("static adcs_fsw_block_work work;")
+    body = []
+    for e in entries:
+        args = ["0"]
+        for _, c, n in list(e.inputs[1:]) + list(e.outputs):
+            lines.append(f"static adcs_real {e.block}_{c}[{max(n, 1)}];")
+            args.append(f"{e.block}_{c}")
+        body.append(f"  r |= {e.c_name}({', '.join(args)}, &work);")
+    lines += ["int main(void) {", "  int r = 0;", *body, "  return r;", "}"]
+    return "\n".join(lines) + "\n"
+
+
+_MAP_ENTRY = re.compile(r"^\s*(\.\S+)?\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S+\.o\)?)$")
+
+
+def _linked_image(directory: Path, entries, tag: str) -> dict[str, int]:
+    """Text bytes of a Cortex-M4F float32 image that calls ``entries`` (None: the step), linked with unused
+    sections removed, from the link map: ``library`` (the emitted code kept), ``libm`` (newlib's float
+    routines), ``other`` (start-up, the C library, main), ``total`` (``size`` of the image)."""
+    src = "adcs_fsw.c" if entries is None else "adcs_fsw_blocks.c"
+    (directory / f"image_{tag}.c").write_text(_call_program(entries))
+    flags = [*M4F_CFLAGS.split(), "-ffunction-sections", "-fdata-sections"]
+    for c, o in ((src, f"lib_{tag}.o"), (f"image_{tag}.c", f"image_{tag}.o")):
+        subprocess.run([M4F_CC, *flags, "-c", c, "-o", o], cwd=directory, check=True, capture_output=True)
+    elf, mapfile = f"image_{tag}.elf", directory / f"image_{tag}.map"
+    link = [M4F_CC, *flags, *M4F_LINK.split(), f"-Wl,-Map={mapfile.name}", f"image_{tag}.o", f"lib_{tag}.o", "-lm"]
+    subprocess.run([*link, "-o", elf], cwd=directory, check=True, capture_output=True)
+    out = {"library": 0, "libm": 0, "other": 0}
+    kept, name = False, None
+    for line in mapfile.read_text().splitlines():
+        if line.startswith("Linker script and memory map"):
+            kept = True
+        m = _MAP_ENTRY.match(line) if kept else None
+        if m is None:
+            name = line.split()[0] if kept and line.startswith(" .") and len(line.split()) == 1 else None
+            continue
+        section = m.group(1) or name
+        name = None
+        if not section or not section.startswith((".text", ".rodata")):
+            continue
+        size, where = int(m.group(3), 16), m.group(4)
+        key = "library" if where == f"lib_{tag}.o" else "libm" if "libm.a(" in where else "other"
+        out[key] += size
+    out["total"] = section_sizes(directory / elf, cc=M4F_CC).text
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", nargs="?", default="orcasat")
@@ -216,11 +282,14 @@ def main() -> None:
         f"x {fsw.n_states}, u {fsw.n_commands}, logs {sum(s.size for s in fsw.log_signals)}; "
         f"work w {f.sz_w()} reals"
     )
+    emitted_float = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for optimize, float32 in (("speed", False), ("speed", True), ("size", False), ("size", True)):
             d = tmp / f"{optimize}_{'float32' if float32 else 'double'}"
             emitted = _emit(sim, d, float32=float32, recorded=recorded, optimize=optimize)
+            if float32:
+                emitted_float[optimize] = emitted
             ns = _time_steps(d, rows, args.reps)
             _, step, blocks = _sizes(d, "gcc", X86_CFLAGS)
             label = f"{'float32' if float32 else 'double '}, --optimize {optimize}"
@@ -265,6 +334,16 @@ def main() -> None:
                 print(
                     f"  MEKF + LQR + magnetorquer allocation + modes ({', '.join(names)}) together, {o}: text {text:,}"
                 )
+            print(f"Linked Cortex-M4F float32 images ({M4F_LINK}; text bytes from the link map):")
+            for o in ("speed", "size"):
+                d = tmp / f"{o}_float32"
+                entries = [e for e in emitted_float[o].blocks if e.block in names]
+                for what, ents in (("the step", None), (f"the blocks {', '.join(names)} only", entries)):
+                    img = _linked_image(d, ents, "step" if ents is None else "scope")
+                    print(
+                        f"  {o:<5} {what:<44} emitted code {img['library']:>6,} + libm {img['libm']:>5,} "
+                        f"+ start-up/libc/main {img['other']:>5,} = image text {img['total']:>6,}"
+                    )
             print("By function, --optimize size, float32, Cortex-M4F -Os -fno-inline (bytes; 15 largest):")
             for size, name, what in _by_function(tmp / "size_float32", M4F_CC, M4F_DOUBLE)[:15]:
                 print(f"  {size:>6,}  {name:<22} {what}")
