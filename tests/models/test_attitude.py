@@ -166,6 +166,19 @@ def test_shepperd_each_pivot_branch_exercised():
         assert min(np.linalg.norm(q2 - q), np.linalg.norm(q2 + q)) < 1e-15, piv
 
 
+def test_select_by_max_takes_the_first_largest_and_only_its_values():
+    """Shepperd's pivot choice: ties go to the lowest index, and a candidate not taken cannot reach the
+    result (an indicator-weighted sum would turn a non-finite one into NaN through 0 x inf)."""
+    from adcs_opt import backend as bk
+
+    cands = [np.array([1.0, 2.0]), np.array([np.inf, np.nan]), np.array([5.0, 6.0]), np.array([7.0, 8.0])]
+    for scores, want in (([3.0, 1.0, 3.0, 2.0], 0), ([0.0, 1.0, 4.0, 4.0], 2), ([0.0, -1.0, -2.0, 0.5], 3)):
+        np.testing.assert_array_equal(bk.select_by_max(scores, cands), cands[want])
+        s = ca.SX.sym("s", 4)
+        f = ca.Function("sel", [s], [bk.select_by_max([s[i] for i in range(4)], [ca.DM(c) for c in cands])])
+        np.testing.assert_array_equal(np.asarray(f(scores)).ravel(), cands[want])
+
+
 def test_dcm_to_quat_of_nearly_orthogonal_matrix():
     """A DCM with 1e-8 noise (e.g. an integrated DCM): a unit quaternion within O(noise) of the truth."""
     rng = np.random.default_rng(7)
