@@ -484,7 +484,8 @@ def readme(*, title, float32, optimize="speed", dt, groups, blocks, block_docs, 
         parts.append(_table(m))
     parts.append("## Each block on its own\n")
     parts.append(
-        "`adcs_fsw_blocks.c` gives every block its own entry point (declared in `adcs_fsw.h`), with the bus keys "
+        "`adcs_fsw_blocks.c` gives every block its own entry point (declared in `adcs_fsw.h`, composed as the step "
+        "is), with the bus keys "
         "it reads as inputs (only those its outputs depend on) and the keys it publishes and its logs as outputs; "
         "scratch in `adcs_fsw_block_work`. Calling them in order with the outputs of the earlier ones reproduces "
         "the full step.\n"
