@@ -300,15 +300,16 @@ class FlightSoftware:
         block with states, logs ``log.<column prefix>``: ``log.est.q_BI``).
         """
         _check_optimize(optimize)
-        as_sx = self._traced_blocks(ca.SX)
+        as_sx = self._traced_blocks(for_size=False)
         if optimize == "speed":
             return as_sx
-        as_mx = self._traced_blocks(ca.MX)
+        as_mx = self._traced_blocks(for_size=True)
         return tuple(f if _all_scalar(f) else g for f, g in zip(as_sx, as_mx))
 
-    def _traced_blocks(self, S) -> tuple[ca.Function, ...]:
-        """:meth:`block_functions` traced on ``S`` (MX: inside :func:`adcs_opt.backend.size_optimized`)."""
-        optimize = "size" if S is ca.MX else "speed"
+    def _traced_blocks(self, *, for_size: bool) -> tuple[ca.Function, ...]:
+        """:meth:`block_functions` traced on SX, or ``for_size`` on MX inside
+        :func:`adcs_opt.backend.size_optimized` (common subexpressions merged)."""
+        S = ca.MX if for_size else ca.SX
         sizes: dict[str, tuple[int, int]] = {f"meas.{k}": (n, 1) for k, n in self.measurements}
         sizes.update({f"held.{s.name}": (s.size, 1) for s in self.command_signals})
         functions = []
@@ -316,7 +317,7 @@ class FlightSoftware:
             t = S.sym("t")
             x = S.sym("x", b.state_size)
             bus = {k: S.sym(k, *shape) for k, shape in sizes.items()}
-            with bk.size_optimized() if optimize == "size" else contextlib.nullcontext():
+            with bk.size_optimized() if for_size else contextlib.nullcontext():
                 st = b.step(FswContext(t=t, dt=self.dt, bus=dict(bus), fresh=self._fresh(t)), x)
             outs = ([("x_next", S(st.x_next))] if b.state_size else []) + [(k, S(v)) for k, v in st.publish.items()]
             outs += [(f"log.{sig.name}", S(st.logs[s.name])) for s, sig in zip(b.logs, b.log_signals())]
@@ -330,7 +331,7 @@ class FlightSoftware:
                 [n for n, _ in ins],
                 [n for n, _ in outs],
                 # A gating block republishes the meas.* keys it reads.
-                {"allow_duplicate_io_names": True} | ({"cse": True} if optimize == "size" else {}),
+                {"allow_duplicate_io_names": True} | ({"cse": True} if for_size else {}),
             )
             if f.has_free():
                 raise FlightSoftwareError(f"block {b.name!r} has free symbols: {f.get_free()}")
